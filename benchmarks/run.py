@@ -355,6 +355,8 @@ def _mitsuba(n_pairs, repeats, alpha, distribution="ggx"):
 
 #: the GGX row the target applies to (unit directions, as Mitsuba's eval takes them)
 UNIT_F32 = "shadelab eval_fcos f32, assume_unit"
+#: the same on column-major (n, 3) arrays: component arrays, the layout of Mitsuba's Dr.Jit inputs
+SOA_F32 = "shadelab eval_fcos f32, assume_unit, component arrays (SoA)"
 
 
 def bench_ggx(n_pairs, repeats):
@@ -369,7 +371,10 @@ def bench_ggx(n_pairs, repeats):
     N64 = np.broadcast_to(np.array([0.0, 0.0, 1.0]), V.shape)
     # unit: the like-for-like case (Mitsuba's eval takes unit local-frame directions and does not
     # normalise them); the other rows normalise N, L, V per pair as Model.fcos does
+    # component arrays (column-major (n, 3)): the layout of Mitsuba's inputs, read without deinterleaving
+    Lc, Vc = np.asfortranarray(L), np.asfortranarray(V)
     cases = {
+        SOA_F32: lambda: eval_fcos(m, N32, Lc, Vc, dtype=np.float32, assume_unit=True),
         UNIT_F32: lambda: eval_fcos(m, N32, L, V, dtype=np.float32, assume_unit=True),
         "shadelab eval_fcos f32": lambda: eval_fcos(m, N32, L, V, dtype=np.float32),
         "shadelab eval_fcos f64, assume_unit": lambda: eval_fcos(m, N64, L64, V64, dtype=np.float64,
@@ -393,10 +398,10 @@ def bench_ggx(n_pairs, repeats):
         for r in rows:
             r["vs_mitsuba"] = mi["seconds"] / r["seconds"]
     return {"rows": rows, "mitsuba": mi, "n_pairs": n_pairs, "mean_fcos": mean, "alpha": alpha, "errors": errors,
-            "beckmann": _bench_beckmann(N32, L, V, alpha, repeats)}
+            "beckmann": _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats)}
 
 
-def _bench_beckmann(N32, L, V, alpha, repeats):
+def _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats):
     """Beckmann measured as GGX is: Mitsuba's Beckmann roughconductor (Smith separable, Walter et al.
     2007's rational G1, F = 1) against shadelab's ``beckmann`` with the same terms; and Cook–Torrance
     (Beckmann D, V-groove G, Schlick F: no Mitsuba counterpart) on the same pairs."""
@@ -404,7 +409,9 @@ def _bench_beckmann(N32, L, V, alpha, repeats):
     bk = shadelab.get_model("beckmann", kd=0.0, ks=1.0, alpha=alpha, fresnel="none", masking="smith_separable",
                             g1="walter")
     ct = shadelab.get_model("cook_torrance", kd=0.0, ks=1.0, m=alpha)
-    cases = {"shadelab beckmann eval_fcos f32, assume_unit":
+    cases = {"shadelab beckmann eval_fcos f32, assume_unit, component arrays (SoA)":
+             lambda: eval_fcos(bk, N32, Lc, Vc, dtype=np.float32, assume_unit=True),
+             "shadelab beckmann eval_fcos f32, assume_unit":
              lambda: eval_fcos(bk, N32, L, V, dtype=np.float32, assume_unit=True),
              "shadelab cook_torrance eval_fcos f32, assume_unit (V-groove G, Schlick F)":
              lambda: eval_fcos(ct, N32, L, V, dtype=np.float32, assume_unit=True)}
@@ -629,9 +636,12 @@ def targets(res) -> list[str]:
     gg = res.get("ggx")
     if gg and "seconds" in gg["mitsuba"]:
         for r in gg["rows"]:
-            if r["case"] == UNIT_F32:
+            if r["case"] == SOA_F32:
                 line(r["vs_mitsuba"] >= 1.0, f"GGX evaluation ≥ 1.0× Mitsuba llvm, {r['case']} (like for like: "
-                     f"unit directions, float32): {r['vs_mitsuba']:.2f}×")
+                     f"unit directions, float32, inputs in Mitsuba's layout): {r['vs_mitsuba']:.2f}×")
+            elif r["case"] == UNIT_F32:
+                line(r["vs_mitsuba"] >= 1.0, f"GGX evaluation ≥ 1.0× Mitsuba llvm, {r['case']} (unit directions, "
+                     f"float32, row-major (n, 3) inputs, deinterleaved in the loop): {r['vs_mitsuba']:.2f}×")
             elif r["case"].startswith("shadelab"):
                 out.append(f"- (not the target's case: {r['case']}: {r['vs_mitsuba']:.2f}× Mitsuba)")
     elif gg:
@@ -763,6 +773,10 @@ def report(env, res, quick) -> str:
         add("")
         add(f"## 2. GGX BRDF evaluation: {gg['n_pairs']:,} direction pairs (cosine-weighted hemisphere, "
             f"alpha = {gg['alpha']}, Smith separable masking, F = 1)")
+        add("")
+        add("Mitsuba's BSDF.eval takes its directions as Dr.Jit arrays, one array per component (SoA). The "
+            "component-arrays row gives `eval_fcos` the same layout (column-major (n, 3) arrays, `np.asfortranarray`), "
+            "read as it lies; the row-major rows take (n, 3) rows, which the loop deinterleaves (shuffles).")
         add("")
         has_mi = "seconds" in gg["mitsuba"]
         L += _pairs_table(gg["rows"], "Mitsuba" if has_mi else None)

@@ -73,6 +73,29 @@ def test_shade_kernel_equals_numpy_float64(name, scene):
     assert _rel(out, ref) <= 1e-12
 
 
+@pytest.mark.parametrize("light", [0, 1, 2], ids=["point", "directional", "point-falloff"])
+@pytest.mark.parametrize("name", ["blinn", "ggx"])
+def test_one_light_kernel_equals_numpy(name, light, scene):
+    """One light has a kernel of its own (``shade1``: one light per pass over a tile); two or more
+    share passes (``shade``, the three-light scene above: a pair, then the odd light beside itself at
+    intensity 0). Both against the NumPy reference, with shadows, for each kind of light."""
+    m = _coloured(name)
+    lights = [scene["lights"][light]]
+    vis = scene["vis"][:, light:light + 1]
+    args = (m, scene["P"], scene["N"], scene["eye"], lights)
+    ref = shade_numpy(*args, ambient=0.3, visibility=vis)
+    out = shade(*args, ambient=0.3, visibility=vis, backend="kernel")
+    assert np.abs(ref).max() > 0
+    assert _rel(out, ref) <= 1e-12
+    # the same light twice, the second at intensity 0: the two-light kernel gives the same image
+    la = light_arrays(lights)
+    two = (np.concatenate([la[0], la[0]]), np.concatenate([la[1], la[1]]), np.concatenate([la[2], 0 * la[2]]))
+    kw = dict(eye=scene["eye"], ambient_term=(0.3, 0.2, 0.1))
+    single = shade_points(m, scene["P"], scene["N"], lights=la, visibility=vis, **kw)
+    paired = shade_points(m, scene["P"], scene["N"], lights=two, visibility=np.repeat(vis, 2, axis=1), **kw)
+    assert _rel(paired, single) <= 1e-15
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_eval_kernels_equal_model_float64(name, scene):
     m = _coloured(name)
@@ -351,6 +374,30 @@ def test_assume_unit_equals_normalising_path(dtype, tol):
     assert _rel(eval_fcos(m, Nk, 2.0 * L, V, assume_unit=True), m.fcos(Nk, L, V)) > 0.1
 
 
+@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-12), (np.float32, 1e-4)])
+def test_column_major_directions_are_read_as_they_lie(dtype, tol):
+    """Directions in column-major (n, 3) arrays (component arrays, as an SoA renderer keeps them) go
+    to kernels that read them without deinterleaving; the values are the row-major ones and the
+    result is column-major too. A row-major N with column-major L, V takes the row-major path."""
+    m = _coloured("ggx")
+    L, V = _pairs(700, 9)
+    rng = np.random.default_rng(4)
+    Nv = np.array([0.0, 0.0, 1.0]) + 0.1 * rng.normal(size=L.shape)
+    Lf, Vf, Nf = (np.asfortranarray(a) for a in (L, V, Nv))
+    N1 = np.array([0.0, 0.0, 1.0])
+    for N, Nf_ in ((N1, N1), (Nv, Nf)):
+        for unit in (False, True):
+            ref = eval_fcos(m, N, L, V, dtype=dtype, assume_unit=unit)
+            got = eval_fcos(m, Nf_, Lf, Vf, dtype=dtype, assume_unit=unit)
+            assert got.flags.f_contiguous and not got.flags.c_contiguous and got.dtype == dtype
+            assert _rel(got, ref) <= 1e-14  # the same arithmetic, other loads
+            f = eval_f(m, Nf_, Lf, Vf, dtype=dtype)
+            assert f.flags.f_contiguous and _rel(f, eval_f(m, N, L, V, dtype=dtype)) <= tol
+    mixed = eval_fcos(m, Nv, Lf, Vf, dtype=dtype)
+    assert mixed.flags.c_contiguous and _rel(mixed, eval_fcos(m, Nv, L, V, dtype=dtype)) <= 1e-15
+    assert _rel(eval_fcos(m, N1, Lf, Vf, dtype=dtype), m.fcos(N1, L, V)) <= tol
+
+
 @pytest.mark.parametrize("name", ["ggx", "beckmann"])
 def test_isotropic_smith_equals_tangent_frame_form(name):
     """The isotropic Smith Λ from cosines equals the tangent-frame form on unit vectors."""
@@ -420,16 +467,18 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     b = shadelab.get_model("lambert_normalized", kd=0.5)
     same_kernel = shadelab.get_model("lambert", kd=(0.3, 0.1, 0.6))  # same options and grey mask as a
     assert not _is_compiled(a, "shade") and not _is_compiled(b, "shade")
-    assert precompile([a, b, same_kernel], workers=2) == 2
+    assert precompile([a, b, same_kernel], lights=3, workers=2) == 2
     assert _is_compiled(a, "shade") and _is_compiled(b, "shade")
-    assert precompile([a, b]) == 0  # nothing left to compile
+    assert not _is_compiled(a, "shade1")  # one light has a kernel of its own, not asked for here
+    assert precompile([a, b], lights=3) == 0  # nothing left to compile
     # what the workers compiled is what shade() uses: the same signature, no second compilation
     rng = np.random.default_rng(1)
     P, N = rng.normal(size=(5000, 3)), rng.normal(size=(5000, 3))
-    lights = [shadelab.PointLight((0, 1, 2))]
+    lights = [shadelab.PointLight((0, 1, 2)), shadelab.PointLight((1, 1, 2)), shadelab.DirectionalLight((0, 0, 1))]
     shadelab.shade(a, P, N, eye=(0, 0, 3), lights=lights, backend="kernel")
     caches = sorted(p.name for p in (tmp_path / "__pycache__").glob("*.nbc"))
     assert len(caches) == 2, caches
+    assert precompile([a], lights=1) == 1 and _is_compiled(a, "shade1")
 
 
 def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp_path, monkeypatch):

@@ -3,11 +3,14 @@
 Two kernels per model formula:
 
 ``shade_points``
-    the integral formula ``I = Ia·ka + Σⱼ Ilⱼ·attⱼ·visⱼ·fcos(N, Lⱼ, V)`` at G-buffer points: per tile
-    of 256 points, light outside, points inside (a unit-stride loop LLVM vectorises), the light
-    direction from :func:`shadelab.illumination.lights.light_vector` and the model's own
-    ``Model.formula`` for the three channels, accumulated in registers / an L1 tile buffer. Memory
-    is the output plus 26 KiB per thread: no ``(points × lights × 3)`` temporaries.
+    the integral formula ``I = Ia·ka + Σⱼ Ilⱼ·attⱼ·visⱼ·fcos(N, Lⱼ, V)`` at G-buffer points, per tile
+    of 128 points held in an L1 tile buffer (structure of arrays): first each light's unit direction
+    and weight (:func:`shadelab.illumination.lights.light_vector`, one loop per light kind,
+    :mod:`shadelab.kernels._tiles`), then the model's own ``Model.formula`` for the three channels in
+    a unit-stride loop over the tile's points that LLVM vectorises, two lights per pass (``shade``:
+    the point's loads and the sums are shared, the two evaluations overlap; an odd last light is
+    shaded beside itself at intensity 0) or one (``shade1``, for a single light). Memory is the
+    output plus 20 KiB per thread: no ``(points × lights × 3)`` temporaries.
 ``eval_fcos`` / ``eval_f``
     the model on arrays of direction pairs (fitting, search, BRDF benchmarks).
 
@@ -53,7 +56,7 @@ import numba
 import numpy as np
 
 from shadelab import mathops
-from shadelab.kernels._codegen import FASTMATH, TILE, _module_name, cache_dir, kernel_module
+from shadelab.kernels._codegen import FASTMATH, TILE, _module_name, cache_dir, eval_name, kernel_module
 
 # formulas and primitives become callable from Numba (and the vector pow symbols are bound) before
 # any kernel loads; until this module is imported, shadelab runs without Numba
@@ -128,22 +131,24 @@ def _is_compiled(model, entry: str) -> bool:
 
 
 def _compile_shade(spec) -> None:
-    """Build the model of ``spec`` (name, options, params, dtype) from plain data and shade three points
-    with it: compiles its ``shade`` kernel into the disk cache (the worker of :func:`precompile`)."""
+    """Build the model of ``spec`` (name, options, params, dtype, number of lights) from plain data and
+    shade three points with it: compiles the ``shade`` kernel that many lights use into the disk cache
+    (the worker of :func:`precompile`)."""
     import shadelab
 
-    name, options, params, dtype = spec
+    name, options, params, dtype, nlights = spec
     model = shadelab.get_model(name, **options, **params)
     dt = np.dtype(dtype).type
     P = np.zeros((3, 3), dt)
     N = np.tile(np.array([0.0, 0.0, 1.0], dt), (3, 1))
-    shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=(np.ones(1, np.int64), np.array([[0.0, 1.0, 2.0]]),
-                                                                       np.ones((1, 3))), dtype=dt)
+    lights = (np.ones(nlights, np.int64), np.tile([0.0, 1.0, 2.0], (nlights, 1)), np.ones((nlights, 3)))
+    shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
 
 
-def precompile(models, dtype=np.float64, *, workers: int | None = None) -> int:
-    """Compile the ``shade`` kernels of ``models`` (``dtype``) that the disk cache does not hold yet, in
-    ``workers`` processes at once (default: one per CPU), and return how many were to be compiled.
+def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> int:
+    """Compile the ``shade`` kernels of ``models`` (``dtype``, for shading with ``lights`` lights: one
+    light has a kernel of its own) that the disk cache does not hold yet, in ``workers`` processes at
+    once (default: one per CPU), and return how many were to be compiled.
 
     A kernel compiles in one thread (Numba holds the GIL while it compiles, 3–20 s a model): a program
     that knows which models it will shade (the report: its gallery) compiles them on every core first and
@@ -154,7 +159,7 @@ def precompile(models, dtype=np.float64, *, workers: int | None = None) -> int:
     on first use, with the same results. With one model, or one CPU, this process compiles it.
     """
     dt = _dtype(dtype)
-    entry = "shade_f32" if dt is np.float32 else "shade"
+    entry = _shade_entry(dt, lights)
     todo, seen = [], set()
     for m in models:
         key = _module_name(m.family, m.options, _grey(m))
@@ -162,7 +167,7 @@ def precompile(models, dtype=np.float64, *, workers: int | None = None) -> int:
             continue
         seen.add(key)
         params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in m.params().items()}
-        todo.append((m.family.name, dict(m.options), params, np.dtype(dt).name))
+        todo.append((m.family.name, dict(m.options), params, np.dtype(dt).name, max(1, int(lights))))
     n_workers = min(workers or os.cpu_count() or 1, len(todo))
     if n_workers <= 1:
         for spec in todo:
@@ -185,6 +190,16 @@ def precompile(models, dtype=np.float64, *, workers: int | None = None) -> int:
     for p in procs:
         p.wait()
     return len(todo)
+
+
+def _shade_entry(dt, nlights: int) -> str:
+    """The shade kernel for ``nlights`` lights: ``shade`` shades two lights per pass over a tile (an odd
+    last one beside itself at intensity 0), ``shade1`` one (a single light would be shaded twice)."""
+    return ("shade1" if nlights <= 1 else "shade") + ("_f32" if dt is np.float32 else "")
+
+
+def _shade_kernel(mod, dt, nlights: int):
+    return getattr(mod, _shade_entry(dt, nlights))
 
 
 def _rows(a, dt) -> np.ndarray:
@@ -245,10 +260,16 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     ntiles = (n + TILE - 1) // TILE
     # flat (3n,) views: unit-stride addressing that LLVM can analyse (2-D indexing hides it)
     mod = kernels_for(model)
-    kern = mod.shade_f32 if dt is np.float32 else mod.shade
+    kern = _shade_kernel(mod, dt, m)
     _run(kern, ntiles, P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
          vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1))
     return out
+
+
+def _soa(a, shape) -> bool:
+    """Whether ``a`` is a column-major ``(n, 3)`` array (the transpose of a C-contiguous ``(3, n)``):
+    its components lie one after another, as in an SoA renderer's buffers."""
+    return a.shape == shape and len(shape) == 2 and shape[0] > 1 and a.flags.f_contiguous
 
 
 def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool) -> np.ndarray:
@@ -259,24 +280,30 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool) -> np.ndarray:
         raise ValueError(f"directions must have shape (..., 3), got {shape}")
     # one normal for every pair (local frame, or a broadcast view): passed as (3,), not materialised
     n_uniform = N.ndim >= 1 and all(st == 0 or d == 1 for st, d in zip(N.strides[:-1], N.shape[:-1], strict=True))
+    # column-major directions (component arrays) are read as they lie, and the result is column-major
+    soa = _soa(L, shape) and _soa(V, shape) and (n_uniform or _soa(N, shape))
     if n_uniform:
         Nk = np.ascontiguousarray(N[(0,) * (N.ndim - 1)], dtype=dt)
+    elif soa:
+        Nk = np.ascontiguousarray(N.T, dtype=dt).reshape(-1)
     else:
         Nk = np.ascontiguousarray(np.broadcast_to(N, shape), dtype=dt).reshape(-1)
-    Lk, Vk = (np.ascontiguousarray(np.broadcast_to(a, shape), dtype=dt).reshape(-1) for a in (L, V))
+    if soa:
+        Lk, Vk = (np.ascontiguousarray(a.T, dtype=dt).reshape(-1) for a in (L, V))
+    else:
+        Lk, Vk = (np.ascontiguousarray(np.broadcast_to(a, shape), dtype=dt).reshape(-1) for a in (L, V))
     n = Lk.shape[0] // 3
-    out = np.empty((n, 3), dtype=dt)
-    flat = out.reshape(-1)
-    mod = kernels_for(model)
-    kern = mod.eval_fcos_f32 if dt is np.float32 else mod.eval_fcos
+    out = np.empty((3, n), dtype=dt).T if soa else np.empty((n, 3), dtype=dt)
+    flat = out.T.reshape(-1) if soa else out.reshape(-1)
+    name = eval_name(n_uniform, bool(assume_unit), divide, soa) + ("_f32" if dt is np.float32 else "")
+    kern = getattr(kernels_for(model), name)
     params = model.param_matrix(dt)
-    unit = bool(assume_unit)
 
     def chunk(a, b):
-        kern(Nk, Lk, Vk, params, divide, n_uniform, unit, flat, a * CHUNK, min(n, b * CHUNK))
+        kern(Nk, Lk, Vk, params, flat, a * CHUNK, min(n, b * CHUNK))
 
     _run(chunk, (n + CHUNK - 1) // CHUNK)
-    return out.reshape(shape)
+    return out if soa else out.reshape(shape)
 
 
 def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False) -> np.ndarray:

@@ -56,11 +56,14 @@ from pathlib import Path
 
 import shadelab
 
-#: Points per tile: the SoA tile buffers (13 blocks of float64) stay in L1 (256 · 13 · 8 B = 26 KiB).
-TILE = 256
+#: Points per tile: the SoA tile buffers (20 blocks of float64) stay in L1 (128 · 20 · 8 B = 20 KiB).
+TILE = 128
 
-#: the tile buffers (point, normal, view, visibility, RGB accumulators), one block of TILE each
-BUFFERS = ("px", "py", "pz", "nx", "ny", "nz", "vx", "vy", "vz", "w", "r", "g", "b")
+#: the tile buffers, one block of TILE each: point, unit normal, unit view direction, RGB sums, and for
+#: each of the two lights shaded together the unit light direction and the weight (attenuation ×
+#: visibility)
+BUFFERS = ("px", "py", "pz", "nx", "ny", "nz", "vx", "vy", "vz", "r", "g", "b",
+           "ax", "ay", "az", "aw", "bx", "by", "bz", "bw")
 
 #: Fast-math flags of the kernels (LLVM instruction flags). Deliberately a subset:
 #:  - ``contract`` (fuse a·b + c into an FMA) and ``afn`` (approximate math functions allowed)
@@ -279,49 +282,88 @@ def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...]) -> 
         return "(" + ", ".join(items) + ("," if n_params == 1 else "") + ")"
 
     # One formula call per channel; channels whose parameters are all grey share one call (less code
-    # to compile; LLVM would merge the identical calls anyway).
+    # to compile: compilation is mostly Numba's work on each inlined copy of the formula; LLVM would
+    # merge the identical calls anyway, but not their vector-library calls). A grey parameter is the
+    # same local in every channel, so LLVM computes what depends only on it once.
     p0, p1, p2 = par(0), par(1), par(2)
-    call = f"fcos{sfx}(nx, ny, nz, lx, ly, lz, vx, vy, vz, {{}})"
-    channels = [f"f0 = {call.format(p0)}",
-                "f1 = f0" if p1 == p0 else f"f1 = {call.format(p1)}",
-                "f2 = f0" if p2 == p0 else ("f2 = f1" if p2 == p1 else f"f2 = {call.format(p2)}")]
+
+    def channels(f: str, light: str) -> list[str]:
+        """The three channels' values ``{f}0 {f}1 {f}2`` of the formula for the light direction ``light``."""
+        call = f"fcos{sfx}(nx, ny, nz, {light}, vx, vy, vz, {{}})"
+        return [f"{f}0 = {call.format(p0)}",
+                f"{f}1 = {f}0" if p1 == p0 else f"{f}1 = {call.format(p1)}",
+                f"{f}2 = {f}0" if p2 == p0 else (f"{f}2 = {f}1" if p2 == p1 else f"{f}2 = {call.format(p2)}")]
 
     def indent(lines, n):
         return "\n".join(" " * n + line for line in lines)
 
-    light_body = indent([
-        "nx = buf[O_NX + i]", "ny = buf[O_NY + i]", "nz = buf[O_NZ + i]",
-        "vx = buf[O_VX + i]", "vy = buf[O_VY + i]", "vz = buf[O_VZ + i]",
-        f"lx, ly, lz, att = light_vector{sfx}(kj, qx, qy, qz, buf[O_PX + i], buf[O_PY + i], buf[O_PZ + i])",
-        *channels,
-        "w = att * buf[O_W + i]",
-        "buf[O_R + i] += ir * w * f0", "buf[O_G + i] += ig * w * f1", "buf[O_B + i] += ib * w * f2",
-    ], 16)
+    def light_setup(slot: str, j: str) -> str:
+        """Light ``j`` into tile slot ``slot`` ("a" or "b"): direction and weight at the tile's points
+        (:func:`shadelab.kernels._tiles.light_tile`), intensity into ``i{slot}r/g/b``."""
+        S = slot.upper()
+        return indent([f"light_tile{sfx}(buf[O_{S}X:O_{S}X + 4 * TILE], buf[O_PX:O_PX + 3 * TILE], cnt, i0, {j}, "
+                       "kind, lvec, vis, use_vis)",
+                       f"i{slot}r = {ft}(lint[{j}, 0])", f"i{slot}g = {ft}(lint[{j}, 1])",
+                       f"i{slot}b = {ft}(lint[{j}, 2])"], 12)
 
-    def load(arr, names, normalise):
-        comps = f"{ft}({arr}[k]), {ft}({arr}[k + U1]), {ft}({arr}[k + U2])"
+    point_loads = ["nx = buf[O_NX + i]", "ny = buf[O_NY + i]", "nz = buf[O_NZ + i]",
+                   "vx = buf[O_VX + i]", "vy = buf[O_VY + i]", "vz = buf[O_VZ + i]"]
+
+    def light_pass(slots: str) -> str:
+        """The formula's loop over the tile for the lights in ``slots`` ("ab": two lights shaded
+        together, "a": one), adding each light's ``intensity × weight × fcos`` to the sums, light a
+        before light b (the order of the sum over lights is the reference's)."""
+        lines = [*point_loads]
+        for sl in slots:
+            lines += [f"{sl}x = buf[O_{sl.upper()}X + i]", f"{sl}y = buf[O_{sl.upper()}Y + i]",
+                      f"{sl}z = buf[O_{sl.upper()}Z + i]", f"w{sl} = buf[O_{sl.upper()}W + i]"]
+        for sl in slots:
+            lines += channels(f"f{sl}", f"{sl}x, {sl}y, {sl}z")
+        for c, (ch, rgb) in enumerate((("R", "r"), ("G", "g"), ("B", "b"))):
+            terms = " + ".join(f"i{sl}{rgb} * w{sl} * f{sl}{c}" for sl in slots)
+            lines.append(f"buf[O_{ch} + i] = buf[O_{ch} + i] + {terms}")
+        return "            for i in range(cnt):\n" + indent(lines, 16)
+
+    # two lights per pass over the tile: the point's loads and the sums' loads and stores are shared,
+    # and the two formula evaluations are independent chains the CPU overlaps (measured on formula
+    # (5), 1080p, one thread: the recommended cheap power 19 % faster)
+    pair_pass, single_pass = light_pass("ab"), light_pass("a")
+
+    def load(arr, names, normalise, o1="U1", o2="U2"):
+        comps = f"{ft}({arr}[k]), {ft}({arr}[k + {o1}]), {ft}({arr}[k + {o2}])"
         if normalise:
             return [f"{names} = normalize3{sfx}({comps})"]
         return [f"{names} = {comps}"]
 
-    def eval_loop(n_uniform: bool, unit: bool) -> str:
-        lines = ["k = U3 * np.uint64(t)"]
-        lines += ["nx = ux", "ny = uy", "nz = uz"] if n_uniform else load("N", "nx, ny, nz", not unit)
-        lines += load("L", "lx, ly, lz", not unit) + load("V", "vx, vy, vz", not unit)
-        lines += [
-            *channels,
-            "if divide:",
-            "    # f = fcos / cos(theta_i); guard: undefined at and below the horizon, where f is 0",
-            f"    nl = dot3{sfx}(nx, ny, nz, lx, ly, lz)",
-            f"    den = np.maximum(nl, TINY{sfx})",
-            f"    f0 = select(nl > TINY{sfx}, f0 / den, ZERO{sfx})",
-            f"    f1 = select(nl > TINY{sfx}, f1 / den, ZERO{sfx})",
-            f"    f2 = select(nl > TINY{sfx}, f2 / den, ZERO{sfx})",
-            "out[k] = f0",
-            "out[k + U1] = f1",
-            "out[k + U2] = f2",
-        ]
-        return "            for t in range(k0, k1):\n" + indent(lines, 16)
+    def eval_kernel(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
+        """One evaluation kernel: one loop over the pairs, no branch in it (see :func:`eval_name`)."""
+        o1, o2 = ("S1", "S2") if soa else ("U1", "U2")
+        lines = ["k = np.uint64(t)" if soa else "k = U3 * np.uint64(t)"]
+        lines += ["nx = ux", "ny = uy", "nz = uz"] if n_uniform else load("N", "nx, ny, nz", not unit, o1, o2)
+        lines += load("L", "lx, ly, lz", not unit, o1, o2) + load("V", "vx, vy, vz", not unit, o1, o2)
+        lines += channels("f", "lx, ly, lz")
+        if divide:
+            lines += [
+                "# f = fcos / cos(theta_i); guard: undefined at and below the horizon, where f is 0",
+                f"nl = dot3{sfx}(nx, ny, nz, lx, ly, lz)",
+                f"den = np.maximum(nl, TINY{sfx})",
+                *(f"f{c} = select(nl > TINY{sfx}, f{c} / den, ZERO{sfx})" for c in range(3))]
+        lines += ["out[k] = f0", f"out[k + {o1}] = f1", f"out[k + {o2}] = f2"]
+        what = "f = fcos / N·L" if divide else "fcos"
+        layout = ("components one after another (x of every pair, then y, then z)" if soa
+                  else "(pairs, 3) rows")
+        return f"""
+@njit(**_JIT{sfx})
+def {eval_name(n_uniform, unit, divide, soa)}{sfx}(N, L, V, params, out, k0, k1):
+    \"\"\"{what} on direction pairs k0..k1-1 ({ft}); arrays flat, {layout}; N {"one vector (3,)" if n_uniform
+    else "one per pair"}{", every direction unit length already" if unit else ""}.\"\"\"
+{load_params}
+    S1 = np.uint64(out.shape[0] // 3)
+    S2 = S1 + S1
+    ux, uy, uz = normalize3{sfx}({ft}(N[0]), {ft}(N[1]), {ft}(N[2]))
+    for t in range(k0, k1):
+{indent(lines, 8)}
+"""
 
     def tile_loop(from_eye: bool) -> str:
         """One pass over a tile: P, unit N and unit V into the tile buffers, the ambient term into the
@@ -339,16 +381,18 @@ def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...]) -> 
 
     tile_eye, tile_view = tile_loop(True), tile_loop(False)
     buffers = f"    buf = np.empty({len(BUFFERS)} * TILE, dtype=np.{'float32' if ft == 'f32' else 'float64'})"
-    return f"""
 
+    def shade_kernel(name: str, doc: str, lights: str) -> str:
+        """A shade kernel: the tile pass, then ``lights`` (the light loop), then the tile's store."""
+        return f"""
 @njit(**_JIT{sfx})
-def shade{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, amb, out, t0, t1):
-    \"\"\"Integral formula on tiles t0..t1-1 ({ft}): SoA tile buffers, lights outside, points inside.\"\"\"
+def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, amb, out, t0, t1):
+    \"\"\"{doc} ({ft}), tiles t0..t1-1: SoA tile buffers, lights outside, points inside.\"\"\"
     npx = P.shape[0] // 3
     nlights = kind.shape[0]
 {load_params}
     # SoA tile buffers, one array: buf[O_PX + i] is component x of point i of the tile. Constant
-    # offsets from one base let LLVM prove the buffers apart; 13 separate arrays needed runtime
+    # offsets from one base let LLVM prove the buffers apart; separate arrays needed runtime
     # overlap checks (hundreds of instructions per tile) and spilled their pointers (measured at
     # 1080p on one thread: the no-specular float32 kernel ≈ 10 % faster, Lyon's unchanged)
 {buffers}
@@ -368,49 +412,51 @@ def shade{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, am
 {tile_eye}
         else:
 {tile_view}
-        for j in range(nlights):
-            if use_vis:
-                for i in range(cnt):
-                    buf[O_W + i] = {ft}(vis[np.uint64((i0 + i) * nlights + j)])
-            else:
-                for i in range(cnt):
-                    buf[O_W + i] = ONE{sfx}
-            kj = kind[j]
-            qx = {ft}(lvec[j, 0])
-            qy = {ft}(lvec[j, 1])
-            qz = {ft}(lvec[j, 2])
-            ir = {ft}(lint[j, 0])
-            ig = {ft}(lint[j, 1])
-            ib = {ft}(lint[j, 2])
-            for i in range(cnt):
-{light_body}
-        for i in range(cnt):
+{lights}        for i in range(cnt):
             k = U3 * np.uint64(i0 + i)
             out[k] = buf[O_R + i]
             out[k + U1] = buf[O_G + i]
             out[k + U2] = buf[O_B + i]
-
-
-@njit(**_JIT{sfx})
-def eval_fcos{sfx}(N, L, V, params, divide, n_uniform, unit, out, k0, k1):
-    \"\"\"fcos (or f = fcos / N·L when ``divide``) on direction pairs k0..k1-1 ({ft}).
-
-    ``n_uniform``: N is one vector (3,) for all pairs (local-frame evaluation); ``unit``: N, L, V are
-    unit vectors already (no normalisation per pair). One loop per case, so that no branch is left
-    inside a loop.\"\"\"
-{load_params}
-    ux, uy, uz = normalize3{sfx}({ft}(N[0]), {ft}(N[1]), {ft}(N[2]))
-    if n_uniform:
-        if unit:
-{eval_loop(True, True)}
-        else:
-{eval_loop(True, False)}
-    else:
-        if unit:
-{eval_loop(False, True)}
-        else:
-{eval_loop(False, False)}
 """
+
+    paired = shade_kernel("shade", "Integral formula, two lights per pass", f"""\
+        # the lights two at a time (an odd one last, beside itself at intensity 0); per pass, first
+        # the lights' directions and weights at the tile's points (no light-kind branch is left in the
+        # formula's loop)
+        for jj in range((nlights + 1) // 2):
+            ja = 2 * jj
+            jb = min(ja + 1, nlights - 1)
+{light_setup("a", "ja")}
+{light_setup("b", "jb")}
+            if jb == ja:
+                ibr = ZERO{sfx}
+                ibg = ZERO{sfx}
+                ibb = ZERO{sfx}
+{pair_pass}
+""")
+    single = shade_kernel("shade1", "Integral formula, one light per pass", f"""\
+        # one light at a time: its direction and weight at the tile's points, then the formula's loop
+        for ja in range(nlights):
+{light_setup("a", "ja")}
+{single_pass}
+""")
+    evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
+    return paired + single + evals + "\n"
+
+
+#: the evaluation kernels' variants (n_uniform, unit, divide, soa): one compiled function each, compiled
+#: on first use, so that a program compiles only the loops it runs (a kernel with the sixteen loops
+#: compiled them all, each with the model's formula inlined three times)
+EVAL_VARIANTS = tuple((n1, unit, divide, soa) for n1 in (False, True) for unit in (False, True)
+                      for divide in (False, True) for soa in (False, True))
+
+
+def eval_name(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
+    """Name of an evaluation kernel (float64; the float32 one adds ``_f32``): ``eval_`` + ``fcos`` or
+    ``f`` (divided by N·L) + ``_n1`` (one normal for all pairs) + ``_unit`` (unit directions, not
+    normalised) + ``_soa`` (component-major arrays: loads without shuffles)."""
+    return ("eval_" + ("f" if divide else "fcos") + ("_n1" if n_uniform else "") + ("_unit" if unit else "")
+            + ("_soa" if soa else ""))
 
 
 def _module_source(family_name: str, options: dict, n_params: int, grey: tuple[bool, ...]) -> str:
@@ -424,8 +470,8 @@ import numpy as np
 from numba import njit
 
 from shadelab.geometry import dot3, normalize3
-from shadelab.illumination.lights import light_vector
 from shadelab.kernels._f32 import float32_variant
+from shadelab.kernels._tiles import light_tile
 from shadelab.mathops import TINY, select
 from shadelab.models.registry import get_family
 
@@ -437,7 +483,7 @@ fcos = njit(inline="always")(_formula)
 fcos_f32 = njit(inline="always")(float32_variant(_formula))
 normalize3_f32 = float32_variant(normalize3)
 dot3_f32 = float32_variant(dot3)
-light_vector_f32 = float32_variant(light_vector)
+light_tile_f32 = float32_variant(light_tile)
 f64 = np.float64
 f32 = np.float32
 TINY_f32 = np.float32(TINY)
@@ -525,7 +571,7 @@ class _GuardedCache:
 
 
 #: the kernel dispatchers of a generated module
-_KERNELS = ("shade", "eval_fcos", "shade_f32", "eval_fcos_f32")
+_KERNELS = tuple(k + sfx for sfx in ("", "_f32") for k in ("shade", "shade1", *(eval_name(*v) for v in EVAL_VARIANTS)))
 
 #: a private directory used for this process when the cache directory cannot be used
 _fallback_dir: Path | None = None

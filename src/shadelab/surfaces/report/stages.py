@@ -685,7 +685,7 @@ def _precompile(ctx) -> None:
 
     models = [mat.model for name, fam in REGISTRY.items() if fam.category != "diffuse" and not name.startswith("_")
               for mat in scene_with(ctx.scene, name).materials.values()]
-    precompile([m for m in models if getattr(m, "family", None) is not None])
+    precompile([m for m in models if getattr(m, "family", None) is not None], lights=len(ctx.scene.lights))
 
 
 def findings(ctx, s):
