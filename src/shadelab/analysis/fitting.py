@@ -223,7 +223,7 @@ class _Samples:
             try:
                 from shadelab.kernels._codegen import kernel_module
 
-                cache[key] = kernel_module(model.family, model.options, grey).eval_fcos
+                cache[key] = kernel_module(model.family, model.options, grey).eval_fcos  # fcos, N per pair, AoS
             except Exception:  # noqa: BLE001 - any compilation failure: the NumPy formula is the reference
                 cache[key] = None
         return cache[key]
@@ -240,7 +240,7 @@ class _Samples:
         n = Lk.shape[0] // 3
         params = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(v, float), (3,)) for v in p], axis=-1))
         out = np.empty((n, 3))
-        kern(Nk, Lk, Vk, params, False, False, False, out.reshape(-1), 0, n)
+        kern(Nk, Lk, Vk, params, out.reshape(-1), 0, n)
         return out
 
     def reference_values(self, reference) -> np.ndarray:
