@@ -168,3 +168,33 @@ def test_cached_supersampled_pictures_are_render_itself(tmp_path):
         mine = _render(ctx, scene, 48)
         np.testing.assert_allclose(mine, render(scene, width=48, height=27), rtol=1e-6, atol=1e-7)
     assert len([k for k in ctx.cache if k[0] == "supersampled"]) == 1  # cast once for both models
+
+
+def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
+    """The side stages drawn by the second process (the report's default) give the sections the stage
+    gives in this process; a child that fails gives no answer and the report runs the stage itself."""
+    from shadelab.render import default_scene
+    from shadelab.surfaces.report import side, stages
+    from shadelab.surfaces.report.document import Context, Section
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one CPU: the report runs every stage itself")
+    child = side.start(None, tmp_path / "child", quick=True)
+    assert child.running
+    here = Context(default_scene(), tmp_path / "here", quick=True)
+    for key in side.SIDE_STAGES:
+        got = child.take(key)
+        assert got is not None, key
+        section, _cache, (wall, cpu) = got
+        mine = Section(key, section.title)
+        getattr(stages, key)(here, mine)
+        assert [(b.kind, b.caption, b.columns, b.rows, b.src) for b in section.blocks] == \
+               [(b.kind, b.caption, b.columns, b.rows, b.src) for b in mine.blocks]
+        for b in section.blocks:
+            if b.kind == "figure":
+                assert (tmp_path / "child" / b.src).stat().st_size > 500
+        assert wall > 0 and cpu > 0
+    assert child.take("gallery") is None  # not a side stage
+    broken = side.start(tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True)
+    assert broken.take("lobes") is None
+    assert side.Side(None).take("lobes") is None

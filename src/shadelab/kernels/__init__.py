@@ -124,10 +124,25 @@ def kernels_for(model):
     return kernel_module(model.family, model.options, _grey(model))
 
 
-def _is_compiled(model, entry: str) -> bool:
+def _compiled_entries() -> set[tuple[str, str]]:
+    """``(module, kernel)`` of every kernel whose machine code the disk cache holds (Numba's index files
+    ``<module>.<kernel>-<line>.<python>.nbi``), from one listing of the cache."""
+    try:
+        names = os.listdir(cache_dir() / "__pycache__")
+    except OSError:
+        return set()
+    out = set()
+    for f in names:
+        if f.endswith(".nbi") and "." in f:
+            module, rest = f.split(".", 1)
+            out.add((module, rest.split("-", 1)[0]))
+    return out
+
+
+def _is_compiled(model, entry: str, entries: set | None = None) -> bool:
     """Whether the disk cache holds machine code of ``entry`` of ``model``'s kernel module (any signature)."""
     name = _module_name(model.family, model.options, _grey(model))
-    return any((cache_dir() / "__pycache__").glob(f"{name}.{entry}-*.nbi"))
+    return (name, entry) in (_compiled_entries() if entries is None else entries)
 
 
 def _compile_shade(spec) -> None:
@@ -160,10 +175,10 @@ def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None
     """
     dt = _dtype(dtype)
     entry = _shade_entry(dt, lights)
-    todo, seen = [], set()
+    todo, seen, entries = [], set(), _compiled_entries()
     for m in models:
         key = _module_name(m.family, m.options, _grey(m))
-        if key in seen or _is_compiled(m, entry):
+        if key in seen or _is_compiled(m, entry, entries):
             continue
         seen.add(key)
         params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in m.params().items()}

@@ -39,12 +39,40 @@ def luminance(rgb) -> np.ndarray:
     return np.asarray(rgb) @ LUMA
 
 
+#: the margin drawn around a figure before :func:`to_png` crops it (inches; artists placed outside the
+#: figure, a suptitle above it or a legend beside it, fit in it)
+_MARGIN = 1.5
+#: the white border :func:`to_png` leaves around the content (inches, Matplotlib's ``pad_inches``)
+_PAD = 0.1
+
+
 def to_png(fig) -> bytes:
-    """Render and close a figure."""
+    """Render and close a figure, cropped to its content as ``savefig(bbox_inches="tight")`` does.
+
+    Drawn once on a canvas with a margin of :data:`_MARGIN` inches around the figure, then cropped to the
+    pixels that are not the background, plus :data:`_PAD`: ``bbox_inches="tight"`` draws the figure
+    twice (once to measure the artists' extents), which was 45 % of the report's figure time."""
+    from matplotlib.transforms import Bbox
+    from PIL import Image
+
+    w, h = fig.get_size_inches()
+    dpi = fig.dpi if plt.rcParams["savefig.dpi"] == "figure" else float(plt.rcParams["savefig.dpi"])
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    fig.savefig(buf, format="raw", bbox_inches=Bbox.from_extents(-_MARGIN, -_MARGIN, w + _MARGIN, h + _MARGIN),
+                pad_inches=0, dpi=dpi)
     plt.close(fig)
-    return buf.getvalue()
+    cw, ch = int(round((w + 2 * _MARGIN) * dpi)), int(round((h + 2 * _MARGIN) * dpi))
+    rgba = np.frombuffer(buf.getvalue(), dtype=np.uint8).reshape(ch, cw, 4)
+    bg = rgba[0, 0]
+    ys, xs = np.nonzero(np.any(rgba != bg, axis=-1))
+    pad = int(round(_PAD * dpi))
+    if len(ys):
+        y0, y1 = max(0, ys.min() - pad), min(ch, ys.max() + 1 + pad)
+        x0, x1 = max(0, xs.min() - pad), min(cw, xs.max() + 1 + pad)
+        rgba = rgba[y0:y1, x0:x1]
+    out = io.BytesIO()
+    Image.fromarray(rgba[..., :3] if np.all(rgba[..., 3] == 255) else rgba).save(out, format="png")
+    return out.getvalue()
 
 
 def plane_of_incidence(model, theta_i: float, n: int = 361, cosine_weighted: bool = False):

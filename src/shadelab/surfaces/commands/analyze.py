@@ -16,15 +16,16 @@ def analyze_command(
 ) -> None:
     """Write the analysis report: findings, the model study, gallery, lobes, realism in images, cost,
     simplification, visually lossless forms, whole BRDFs, equivalences, methods."""
-    from shadelab.render import default_scene, load_scene
+    from shadelab.render import load_scene
     from shadelab.surfaces.files import check_output_folder
     from shadelab.surfaces.progress import progress
     from shadelab.surfaces.report import build_report  # matplotlib and the analysis: loaded for this command only
 
     check_output_folder(output, force=force)  # before the work: a bad location fails in a second
-    sc = load_scene(scene) if scene is not None else default_scene()
+    sc = load_scene(scene) if scene is not None else None  # None: the built-in scene
     with progress("report") as bar:
-        path = build_report(sc, output, quick=quick, force=force, progress=lambda stage, frac: bar(frac, stage))
+        path = build_report(sc, output, quick=quick, force=force, progress=lambda stage, frac: bar(frac, stage),
+                            scene_file=scene)
     typer.echo(f"wrote {path}")
 
 

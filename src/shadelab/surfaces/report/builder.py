@@ -22,24 +22,35 @@ from shadelab.surfaces.report.stages import STAGES
 
 
 def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
-                 progress: Callable[[str, float], None] | None = None, force: bool = False) -> Path:
+                 progress: Callable[[str, float], None] | None = None, force: bool = False,
+                 scene_file=None) -> Path:
     """Run every stage on ``scene`` (default: the built-in scene) and write ``out_dir/index.html``.
+
+    ``scene_file``: the TOML file ``scene`` was loaded from, unchanged (the CLI passes it). With the
+    built-in scene or a ``scene_file``, the stages that depend on no other
+    (:data:`shadelab.surfaces.report.side.SIDE_STAGES`) run in a second process beside the others
+    (:mod:`shadelab.surfaces.report.side`); a scene object alone cannot be given to another process.
 
     ``out_dir`` follows the output-folder rules of :func:`shadelab.surfaces.files.output_folder`: it is
     checked before the first stage, the report is written into a fresh folder and moved into place when
     complete, and a non-empty folder that is not a previous shadelab output is refused unless ``force``
     (then only the report's files are written into it)."""
     from shadelab.render import default_scene
+    from shadelab.surfaces.report import side
 
+    rebuildable = scene is None or scene_file is not None
     scene = scene or default_scene()
     start = time.perf_counter()
     with output_folder(Path(out_dir), command="analyze", force=force) as folder:
         ctx = Context(scene, folder, quick)
-        sections = []
+        # the second process starts at once, at a lower priority: the first stage (the findings) uses
+        # both cores for part of its time (compiled renders, image metrics), and the child takes what
+        # it leaves; the stages after it are single-threaded
+        beside = side.start(scene_file, folder, quick) if rebuildable else side.Side(None)
+        sections = {}
         stages = STAGES
-        for i, (key, title, stage) in enumerate(stages):
-            if progress:
-                progress(title, i / len(stages))
+
+        def run(key, title, stage):
             section = Section(key, title)
             t0, c0 = time.perf_counter(), time.process_time()
             stage(ctx, section)
@@ -47,7 +58,28 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
             # grows with the load, the CPU time much less
             ctx.cache.setdefault("stage_seconds", []).append(
                 (title, time.perf_counter() - t0, time.process_time() - c0))
-            sections.append(section)
+            sections[key] = section
+
+        try:
+            for i, (key, title, stage) in enumerate(stages):
+                if progress:
+                    progress(title, i / len(stages))
+                if key in side.SIDE_STAGES and beside.running:
+                    continue  # drawn by the second process meanwhile, taken at the end
+                run(key, title, stage)
+            for key, title, stage in stages:
+                if key not in sections:
+                    got = beside.take(key)
+                    if got is None:  # no answer from the second process: the stage runs here
+                        run(key, title, stage)
+                        continue
+                    section, cache, (wall, cpu) = got
+                    ctx.cache.update(cache)
+                    ctx.cache.setdefault("stage_seconds", []).append((f"{title} (second process)", wall, cpu))
+                    sections[key] = section
+        finally:
+            beside.close()
+        sections = [sections[key] for key, _, _ in stages]
         if progress:
             progress("writing", 1.0)
         env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)

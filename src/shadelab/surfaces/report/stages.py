@@ -81,8 +81,9 @@ def gallery(ctx, s):
             continue
         scene = scene_with(ctx.scene, name)
         img = _render(ctx, scene, width)  # also the warm-up: compiles the model's kernel
-        # shading time of the G-buffer's pixels: median of 5 repeats after the warm-up, with its spread
-        times = _repeat(lambda sc=scene: shade_gbuffer(gbuf, ctx.scene, sc.materials), 5)
+        # shading time of the G-buffer's pixels: median of 5 repeats (3 in quick mode) after the warm-up,
+        # with its spread
+        times = _repeat(lambda sc=scene: shade_gbuffer(gbuf, ctx.scene, sc.materials), REPEATS[ctx.quick])
         timings.append((name, *times))
         ctx.image(s, name, img, f"{name} — {fam.summary}")
     from shadelab.terms.power import SPEC_POWERS
@@ -102,6 +103,10 @@ def gallery(ctx, s):
                         f"same scale 0 … {vmax:.3g} for every form). {SPEC_POWERS[name].summary}")
     ctx.cache["gallery_timings"] = timings
     ctx.cache["gallery_pixels"] = int(gbuf.mask.sum())
+
+
+#: timing repeats of the gallery's shading (full report, quick report)
+REPEATS = {False: 5, True: 3}
 
 
 def _repeat(fn, k: int) -> tuple[float, float, float]:
@@ -197,8 +202,8 @@ def cost(ctx, s):
     timings = ctx.cache.get("gallery_timings")
     if timings:
         pixels = ctx.cache["gallery_pixels"]
-        table(s, "Measured shading time of the gallery scene's object pixels (G-buffer ray cast once; median of 5 "
-                 "repeats after a warm-up render, min–max beside it)",
+        table(s, "Measured shading time of the gallery scene's object pixels (G-buffer ray cast once; median of "
+                 f"{REPEATS[ctx.quick]} repeats after a warm-up render, min–max beside it)",
               ["model", "ms (median)", "ms min", "ms max", "Mpixel/s"],
               [[n, 1e3 * t, 1e3 * lo, 1e3 * hi, pixels / t / 1e6] for n, t, lo, hi in timings])
 
@@ -575,8 +580,10 @@ def methods(ctx, s):
         ["python", platform.python_version()], *versions])
     times = ctx.cache.get("stage_seconds", [])
     if times:
-        table(s, "Time per stage of this report (the methods stage excluded; CPU: this process, all threads — on a "
-                 f"shared machine wall time grows with the load; load average at the end {_load()})",
+        table(s, "Time per stage of this report (the methods stage excluded; CPU: the stage's process, all threads — "
+                 "on a shared machine wall time grows with the load; load average at the end "
+                 f"{_load()}). Stages marked “second process” ran beside the others, at a lower priority, so the "
+                 "sum exceeds the report's time",
               ["stage", "wall seconds", "CPU seconds"],
               [*times, ["all stages", sum(t[1] for t in times), sum(t[2] for t in times)]])
 
