@@ -79,20 +79,41 @@ def monotone_start(c1, c2, c3):
     return select(np.logical_and(disc >= 0.0, den > TINY), 1.0 - t_star, -1.0)
 
 
+@formula
+def underflow_start(c1, c2, b):
+    """The x ∈ [0, 1] at which the quadratic base ``P = 1 + c1·t + c2·t²`` (t = 1 − x, c1 < 0) first
+    falls to ``b`` from x = 1; −1 (no clamp) when it stays above ``b``.
+
+    Evaluating P at max(x, this x) keeps P ≥ b, so that P**m never goes below b**m (2⁻¹²⁰ for the
+    families' b): the squarings then never meet subnormal numbers, whose slow path made the cost grow
+    with n (measured: t(n = 1000)/t(n = 1) = 1.47 in the shading kernel, float32), and the result
+    changes by less than 2⁻¹²⁰ (what P**m was there). The root of c2·t² + c1·t + (1 − b) = 0 nearest
+    0 in the cancellation-free form t = 2(1 − b)/(−c1 + √(c1² − 4c2(1 − b))), real iff the
+    discriminant is ≥ 0. Guard: the denominator is floored at TINY (it is ≥ −c1 > 0 where used)."""
+    disc = c1 * c1 - 4.0 * c2 * (1.0 - b)
+    den = -c1 + np.sqrt(np.maximum(disc, 0.0))
+    t_b = 2.0 * (1.0 - b) / np.maximum(den, TINY)
+    return select(np.logical_and(disc >= 0.0, den > TINY), 1.0 - t_b, -1.0)
+
+
 def make_powpoly_core(m: int, degree: int) -> Callable:
     """The core ``P(max(x, x0))**m`` with P the degree-2 or 3 Taylor base of :func:`taylor_exp_coeffs`
-    (r = n/m), evaluated by Horner in x, and x0 from :func:`monotone_start`: one cmp, ``degree`` mul
-    and add, log2(m) squarings per evaluation."""
+    (r = n/m), evaluated by Horner in x, and x0 from :func:`monotone_start` (degree 2: and from
+    :func:`underflow_start`, per material): one cmp, ``degree`` mul and add, log2(m) squarings per
+    evaluation."""
     k = int(round(np.log2(m)))
     if 2**k != m or k < 1 or degree not in (2, 3):
         raise ValueError(f"m must be a power of two ≥ 2 and degree 2 or 3, got m={m}, degree={degree}")
     inv_m = 1.0 / m
+    # the base below which P**m leaves float32's normal range (2⁻¹²⁰: a margin of 2⁶ for the squarings'
+    # rounding); see underflow_start
+    floor = 2.0 ** (-120.0 / m)
 
     if degree == 2:
         @formula
         def powpoly_core(x, n, a1, a2):
             c1, c2, _c3 = taylor_exp_coeffs(n * inv_m, a1, a2, 0.0)
-            x0 = monotone_start(c1, c2, 0.0)
+            x0 = np.maximum(monotone_start(c1, c2, 0.0), underflow_start(c1, c2, floor))
             # P in x: (1 + c1 + c2) + x(−c1 − 2c2) + x²·c2
             xx = np.maximum(x, x0)
             r = (1.0 + c1 + c2) + xx * ((-c1 - 2.0 * c2) + xx * c2)
