@@ -476,9 +476,19 @@ def bench_scaling(sizes, lights, light_size, repeats):
     gbufs = {m_l: GBuffer(*light_size, m_l) for m_l in lights}
     times = best_of({m_l: g.kernel(blinn_model(g.mat, 100.0)) for m_l, g in gbufs.items()}, repeats)
     npx = light_size[0] * light_size[1]
-    lig = [{"lights": m_l, "seconds": times[m_l], "ns_px_light": times[m_l] / (npx * m_l) * 1e9} for m_l in lights]
-    fit = affine_fit([r["lights"] for r in lig], [r["seconds"] for r in lig])
+    lig = [{"lights": m_l, "slots": light_slots(m_l), "seconds": times[m_l],
+            "ns_px_light": times[m_l] / (npx * m_l) * 1e9} for m_l in lights]
+    # two or more lights: the kernel that shades two per pass, whose work is affine in its light slots;
+    # one light has a kernel of its own (its row stands apart)
+    paired = [r for r in lig if r["lights"] >= 2]
+    fit = affine_fit([r["slots"] for r in paired], [r["seconds"] for r in paired]) if len(paired) >= 2 else None
     return {"pixels": pix, "lights": lig, "light_size": light_size, "lights_fit": fit}
+
+
+def light_slots(lights: int) -> int:
+    """Lights the shade kernel evaluates: two per pass, so an odd number is shaded as the next even
+    one (the last light beside itself at intensity 0); one light has a kernel of its own."""
+    return lights if lights <= 1 else 2 * ((lights + 1) // 2)
 
 
 def affine_fit(x, t) -> dict:
@@ -588,19 +598,33 @@ NOTES = """
   The error of float32 against float64 is stated next to each table (the exponent amplifies it: at
   n = 1000 a relative input error ε becomes ≈ 1000 ε in x**n, for C too). The `f64` rows are the same
   kernels in float64 (4 lanes): the arithmetic the float32 path did before it had float32 variants.
+- **The shading kernel.** Per tile of 128 points (one L1 buffer, structure of arrays), each light's
+  unit direction and weight are formed first (`kernels/_tiles.py`, one loop per light kind), then the
+  formula's loop runs over the tile, two lights per pass (the point's loads, the parameters and the sums
+  shared; the two evaluations overlap), as GCC does to the C reference by unrolling its light loop by
+  two. Until 2026-12-19 the light-kind test sat inside the formula's loop (LLVM made it masked loads and
+  selects) and one light was shaded per pass: Lyon γ = 16 was 0.85× C and the recommended form 0.70–0.76×
+  then. The speed-of-light row (no specular power) stays below C (0.63× then, about the same now): the
+  kernel's integral formula weighs each light by attenuation × visibility, normalises N and keeps
+  NaN-propagating guards, which the C reference, specialised to unshadowed point lights and unit normals,
+  does not have; with a specular power to compute, that fixed work is a small part.
+- **Cheap forms and underflow.** The powpoly bases are clamped where their m-th power would leave
+  float32's normal range (`underflow_start`, per material): the recommended form's t(1000)/t(1) was 2.2,
+  then 1.47, from squarings through subnormal numbers; the emitted C code carries the same clamp.
 - **GGX vs Mitsuba.** Mitsuba's `eval` takes unit local-frame directions and does not normalise them;
-  `eval_fcos(..., assume_unit=True)` is that contract (no square roots and divisions for N, L, V per pair),
-  which is the row the target compares; N is the local frame's +z, one broadcast normal, as in Mitsuba's
-  local-frame `eval` (until 2026-12-18 this benchmark passed a materialised (n, 3) array of normals, which
-  the kernel loads and which cost it half its speed: 0.40–0.47× then). Beckmann trails Mitsuba more
-  than GGX: the kernels evaluate the formula once per colour channel and LLVM merges the three copies'
-  shared arithmetic but not their calls of libmvec's `exp` (three vector `exp` calls a pair where one
-  would do; measured 2026-12-18: three calls of one formula with the same arguments cost 1.46× one call).
-  Inlining every formula at Numba's IR level (`register_jitable(inline="always")`) merges them, but made
-  compilation 3–6× slower and GGX and Blinn slower to run, so it is not done. The isotropic Smith Λ is computed
-  from the cosines, tan²θ = (1 − c²)/c² (`smith_t2_iso`), not through a tangent frame (the anisotropic
-  form keeps `frame3`).
-- **Thread count.** shadelab runs `numba.get_num_threads()` threads (each a contiguous range of 256-point
+  `eval_fcos(..., assume_unit=True)` is that contract (no square roots and divisions for N, L, V per pair);
+  N is the local frame's +z, one broadcast normal, as in Mitsuba's local-frame `eval` (until 2026-12-18
+  this benchmark passed a materialised (n, 3) array of normals, which cost the kernel half its speed).
+  Mitsuba's inputs are Dr.Jit arrays, one per component: the target's row gives `eval_fcos` that layout
+  (column-major `(n, 3)` arrays, read without deinterleaving); the row-major row is the usual NumPy
+  layout. Beckmann trails Mitsuba: its `exp` is a call of libmvec's vector `exp` (registers saved around
+  the call), where Dr.Jit inlines its own polynomial; and with per-channel parameters LLVM merges the
+  three channels' arithmetic but not their `exp` calls (measured 2026-12-18: three calls of one formula
+  with the same arguments cost 1.46× one call). Inlining every formula at Numba's IR level
+  (`register_jitable(inline="always")`) merges them, but made compilation 3–6× slower and GGX and Blinn
+  slower to run, so it is not done. The isotropic Smith Λ is computed from the cosines,
+  tan²θ = (1 − c²)/c² (`smith_t2_iso`), not through a tangent frame (the anisotropic form keeps `frame3`).
+- **Thread count.** shadelab runs `numba.get_num_threads()` threads (each a contiguous range of 128-point
   tiles); results are bit-identical for any thread count (tests/test_kernels.py).
 - **Memory.** The renderer processes 64-row bands and the cameras make the rays of one band at a
   time (`Camera.rays(width, height, rows=...)`), so the peak is the float32 image plus the band's
@@ -673,8 +697,9 @@ def targets(res) -> list[str]:
         fit = sc.get("lights_fit")
         if fit:
             r = fit["max_rel_residual"]
-            line(r <= 0.1, f"linear in lights (1 … 64): t = a + b·lights fits every point within {100 * r:.1f} % "
-                 f"(≤ 10 %); a = {fit['a'] * 1e3:.2f} ms, b = {fit['b'] * 1e3:.3f} ms per light")
+            line(r <= 0.1, f"linear in lights (2 … 64, two per pass: an odd count costs the next even one): "
+                 f"t = a + b·slots fits every point within {100 * r:.1f} % (≤ 10 %); a = {fit['a'] * 1e3:.2f} ms, "
+                 f"b = {fit['b'] * 1e3:.3f} ms per light")
     st = res.get("startup")
     if st:
         rows = {r["case"]: r for r in st["rows"]}
@@ -835,16 +860,19 @@ def report(env, res, quick) -> str:
         add("")
         lw, lh = sc["light_size"]
         fit = sc.get("lights_fit")
-        add(f"| lights ({lw}×{lh}) | time | ns / (pixel · light) | affine fit a + b·lights |")
-        add("|---|---|---|---|")
+        add(f"| lights ({lw}×{lh}) | light slots | time | ns / (pixel · light) | affine fit a + b·slots |")
+        add("|---|---|---|---|---|")
         for r in sc["lights"]:
-            pred = fit["a"] + fit["b"] * r["lights"] if fit else float("nan")
-            add(f"| {r['lights']} | {_fmt_t(r['seconds'])} | {r['ns_px_light']:.2f} | {_fmt_t(pred)} |")
+            pred = _fmt_t(fit["a"] + fit["b"] * r["slots"]) if fit and r["lights"] >= 2 else "(one-light kernel)"
+            add(f"| {r['lights']} | {r['slots']} | {_fmt_t(r['seconds'])} | {r['ns_px_light']:.2f} | {pred} |")
         if fit:
             add("")
-            add(f"Per light {fit['b'] * 1e3:.3f} ms ({fit['b'] / (lw * lh) * 1e9:.2f} ns per pixel and light) plus a "
-                f"fixed {fit['a'] * 1e3:.2f} ms per frame (loading points and normals, the view vectors, the store): "
-                "ns / (pixel · light) falls with the light count because the fixed part is shared.")
+            add(f"Two or more lights: the kernel shades two per pass over a tile, an odd last one beside itself at "
+                f"intensity 0 (light slots: the lights rounded up to even). Per light slot {fit['b'] * 1e3:.3f} ms "
+                f"({fit['b'] / (lw * lh) * 1e9:.2f} ns per pixel and light) plus a fixed {fit['a'] * 1e3:.2f} ms per "
+                "frame (loading points and normals, the view vectors, the store): ns / (pixel · light) falls with the "
+                "light count because the fixed part is shared. One light has a kernel of its own (one light per "
+                "pass), since a pair would shade it twice.")
     mem = res.get("memory")
     if mem:
         w, h = mem["size"]
@@ -914,7 +942,7 @@ def main(argv=None) -> int:
     if "scaling" in only:
         sizes = [(256, 256), (512, 512)] if quick else [(256, 256), (512, 512), (1024, 1024), (1920, 1080),
                                                         (3840, 2160)]
-        lights = [1, 4, 16] if quick else [1, 2, 4, 8, 16, 32, 64]
+        lights = [1, 3, 4, 16] if quick else [1, 2, 3, 4, 8, 16, 32, 64]
         res["scaling"] = bench_scaling(sizes, lights, (128, 128) if quick else (512, 512), repeats)
         print("scaling done", flush=True)
     if "memory" in only:

@@ -75,25 +75,29 @@ def test_shade_kernel_equals_numpy_float64(name, scene):
 
 @pytest.mark.parametrize("light", [0, 1, 2], ids=["point", "directional", "point-falloff"])
 @pytest.mark.parametrize("name", ["blinn", "ggx"])
-def test_one_light_kernel_equals_numpy(name, light, scene):
-    """One light has a kernel of its own (``shade1``: one light per pass over a tile); two or more
-    share passes (``shade``, the three-light scene above: a pair, then the odd light beside itself at
-    intensity 0). Both against the NumPy reference, with shadows, for each kind of light."""
+def test_one_light_and_paired_kernels_equal_numpy(name, light, scene):
+    """float32 has two shade kernels: ``shade1_f32`` (one light per pass over a tile, for one light) and
+    ``shade_f32`` (two per pass, an odd last light beside itself at intensity 0); float64 shades one
+    light per pass. Each against the NumPy reference, with shadows, for each kind of light; and the
+    same light twice, the second at intensity 0, gives the one-light image."""
     m = _coloured(name)
     lights = [scene["lights"][light]]
     vis = scene["vis"][:, light:light + 1]
     args = (m, scene["P"], scene["N"], scene["eye"], lights)
     ref = shade_numpy(*args, ambient=0.3, visibility=vis)
-    out = shade(*args, ambient=0.3, visibility=vis, backend="kernel")
     assert np.abs(ref).max() > 0
-    assert _rel(out, ref) <= 1e-12
-    # the same light twice, the second at intensity 0: the two-light kernel gives the same image
+    assert _rel(shade(*args, ambient=0.3, visibility=vis, backend="kernel"), ref) <= 1e-12
     la = light_arrays(lights)
     two = (np.concatenate([la[0], la[0]]), np.concatenate([la[1], la[1]]), np.concatenate([la[2], 0 * la[2]]))
     kw = dict(eye=scene["eye"], ambient_term=(0.3, 0.2, 0.1))
-    single = shade_points(m, scene["P"], scene["N"], lights=la, visibility=vis, **kw)
-    paired = shade_points(m, scene["P"], scene["N"], lights=two, visibility=np.repeat(vis, 2, axis=1), **kw)
-    assert _rel(paired, single) <= 1e-15
+    for dtype, tol in ((np.float64, 1e-15), (np.float32, 1e-6)):
+        single = shade_points(m, scene["P"], scene["N"], lights=la, visibility=vis, dtype=dtype, **kw)
+        paired = shade_points(m, scene["P"], scene["N"], lights=two, visibility=np.repeat(vis, 2, axis=1),
+                              dtype=dtype, **kw)
+        assert single.dtype == paired.dtype == dtype
+        assert _rel(paired, single) <= tol
+    ref32 = shade_numpy(*args, ambient=0.3, visibility=vis)
+    assert _rel(shade(*args, ambient=0.3, visibility=vis, backend="kernel", dtype=np.float32), ref32) <= 1e-4
 
 
 @pytest.mark.parametrize("name", MODELS)
@@ -469,7 +473,6 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     assert not _is_compiled(a, "shade") and not _is_compiled(b, "shade")
     assert precompile([a, b, same_kernel], lights=3, workers=2) == 2
     assert _is_compiled(a, "shade") and _is_compiled(b, "shade")
-    assert not _is_compiled(a, "shade1")  # one light has a kernel of its own, not asked for here
     assert precompile([a, b], lights=3) == 0  # nothing left to compile
     # what the workers compiled is what shade() uses: the same signature, no second compilation
     rng = np.random.default_rng(1)
@@ -478,7 +481,11 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     shadelab.shade(a, P, N, eye=(0, 0, 3), lights=lights, backend="kernel")
     caches = sorted(p.name for p in (tmp_path / "__pycache__").glob("*.nbc"))
     assert len(caches) == 2, caches
-    assert precompile([a], lights=1) == 1 and _is_compiled(a, "shade1")
+    assert precompile([a], lights=1) == 0  # float64 shades any number of lights with one kernel
+    # float32: one light has a kernel of its own (two per pass would shade it twice)
+    assert not _is_compiled(a, "shade1_f32") and not _is_compiled(a, "shade_f32")
+    assert precompile([a], np.float32, lights=1) == 1 and _is_compiled(a, "shade1_f32")
+    assert not _is_compiled(a, "shade_f32")
 
 
 def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp_path, monkeypatch):

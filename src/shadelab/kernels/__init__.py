@@ -7,10 +7,11 @@ Two kernels per model formula:
     of 128 points held in an L1 tile buffer (structure of arrays): first each light's unit direction
     and weight (:func:`shadelab.illumination.lights.light_vector`, one loop per light kind,
     :mod:`shadelab.kernels._tiles`), then the model's own ``Model.formula`` for the three channels in
-    a unit-stride loop over the tile's points that LLVM vectorises, two lights per pass (``shade``:
-    the point's loads and the sums are shared, the two evaluations overlap; an odd last light is
-    shaded beside itself at intensity 0) or one (``shade1``, for a single light). Memory is the
-    output plus 20 KiB per thread: no ``(points × lights × 3)`` temporaries.
+    a unit-stride loop over the tile's points that LLVM vectorises. float32 (``shade_f32``) shades two
+    lights per pass (the point's loads and the sums are shared, the two evaluations overlap; an odd
+    last light is shaded beside itself at intensity 0), or one for a single light (``shade1_f32``);
+    float64 (``shade``) one light per pass, which compiles faster. Memory is the output plus 20 KiB
+    per thread: no ``(points × lights × 3)`` temporaries.
 ``eval_fcos`` / ``eval_f``
     the model on arrays of direction pairs (fitting, search, BRDF benchmarks).
 
@@ -208,9 +209,12 @@ def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None
 
 
 def _shade_entry(dt, nlights: int) -> str:
-    """The shade kernel for ``nlights`` lights: ``shade`` shades two lights per pass over a tile (an odd
-    last one beside itself at intensity 0), ``shade1`` one (a single light would be shaded twice)."""
-    return ("shade1" if nlights <= 1 else "shade") + ("_f32" if dt is np.float32 else "")
+    """The shade kernel for ``nlights`` lights: float32 ``shade_f32`` shades two lights per pass over a
+    tile (an odd last one beside itself at intensity 0), ``shade1_f32`` one (a single light would be
+    shaded twice); float64 ``shade`` shades one light per pass, for any number (it compiles faster)."""
+    if dt is not np.float32:
+        return "shade"
+    return "shade1_f32" if nlights <= 1 else "shade_f32"
 
 
 def _shade_kernel(mod, dt, nlights: int):

@@ -419,6 +419,18 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
             out[k + U2] = buf[O_B + i]
 """
 
+    single_lights = f"""\
+        # one light at a time: its direction and weight at the tile's points, then the formula's loop
+        for ja in range(nlights):
+{light_setup("a", "ja")}
+{single_pass}
+"""
+    if ft == "f64":
+        # float64, the accurate path, compiled for every model a report or a fit uses: one light per
+        # pass, where two would compile 35–80 % slower (the formula inlined twice as often) for 10–20 %
+        # less shading time; the speed path is float32
+        return (shade_kernel("shade", "Integral formula, one light per pass", single_lights) + "\nshade1 = shade\n"
+                + "".join(eval_kernel(*v) for v in EVAL_VARIANTS) + "\n")
     paired = shade_kernel("shade", "Integral formula, two lights per pass", f"""\
         # the lights two at a time (an odd one last, beside itself at intensity 0); per pass, first
         # the lights' directions and weights at the tile's points (no light-kind branch is left in the
@@ -434,12 +446,7 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
                 ibb = ZERO{sfx}
 {pair_pass}
 """)
-    single = shade_kernel("shade1", "Integral formula, one light per pass", f"""\
-        # one light at a time: its direction and weight at the tile's points, then the formula's loop
-        for ja in range(nlights):
-{light_setup("a", "ja")}
-{single_pass}
-""")
+    single = shade_kernel("shade1", "Integral formula, one light per pass", single_lights)
     evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
     return paired + single + evals + "\n"
 

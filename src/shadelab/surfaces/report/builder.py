@@ -60,15 +60,13 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                 (title, time.perf_counter() - t0, time.process_time() - c0))
             sections[key] = section
 
-        try:
-            for i, (key, title, stage) in enumerate(stages):
-                if progress:
-                    progress(title, i / len(stages))
-                if key in side.SIDE_STAGES and beside.running:
-                    continue  # drawn by the second process meanwhile, taken at the end
-                run(key, title, stage)
+        # the side stages are taken from the second process before the first stage after the last of
+        # them (the methods, which lists every stage's time), or at the end
+        last_side = max((i for i, (key, _, _) in enumerate(stages) if key in side.SIDE_STAGES), default=-1)
+
+        def take_side():
             for key, title, stage in stages:
-                if key not in sections:
+                if key in side.SIDE_STAGES and key not in sections:
                     got = beside.take(key)
                     if got is None:  # no answer from the second process: the stage runs here
                         run(key, title, stage)
@@ -77,6 +75,17 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                     ctx.cache.update(cache)
                     ctx.cache.setdefault("stage_seconds", []).append((f"{title} (second process)", wall, cpu))
                     sections[key] = section
+
+        try:
+            for i, (key, title, stage) in enumerate(stages):
+                if progress:
+                    progress(title, i / len(stages))
+                if key in side.SIDE_STAGES and beside.running:
+                    continue  # drawn by the second process meanwhile
+                if i > last_side:
+                    take_side()
+                run(key, title, stage)
+            take_side()
         finally:
             beside.close()
         sections = [sections[key] for key, _, _ in stages]
