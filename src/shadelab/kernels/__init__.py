@@ -332,6 +332,11 @@ def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False) ->
     normal) are unit vectors; the kernel then skips their normalisation (three square roots and
     divisions per pair). Results for non-unit input are then wrong, not an error. With unit input
     the result equals ``assume_unit=False`` up to the rounding of the normalisation (tested).
+
+    Layout: column-major ``(n, 3)`` arrays (``np.asfortranarray``, or the transpose of ``(3, n)``
+    component arrays, as an SoA renderer keeps them) for L and V (and N, unless it is one normal) are
+    read as they lie, without deinterleaving, and the result is column-major too; row-major input gives
+    a row-major result. The values are the same.
     """
     return _eval(model, N, L, V, dtype, False, assume_unit)
 
