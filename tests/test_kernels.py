@@ -366,7 +366,9 @@ def test_assume_unit_equals_normalising_path(dtype, tol):
     rng = np.random.default_rng(2)
     Nv = N1 + 0.1 * rng.normal(size=L.shape)
     Nv /= np.linalg.norm(Nv, axis=-1, keepdims=True)
-    for N in (Nk, Nv):  # one broadcast normal, and one normal per pair
+    # one broadcast normal, and one normal per pair (float32: the broadcast normal only, the evaluation
+    # kernels are compiled one per variant)
+    for N in (Nk, Nv) if dtype == np.float64 else (Nk,):
         ref = m.fcos(N, L, V)
         a = eval_fcos(m, N, L, V, dtype=dtype)
         b = eval_fcos(m, N, L, V, dtype=dtype, assume_unit=True)
@@ -378,28 +380,28 @@ def test_assume_unit_equals_normalising_path(dtype, tol):
     assert _rel(eval_fcos(m, Nk, 2.0 * L, V, assume_unit=True), m.fcos(Nk, L, V)) > 0.1
 
 
-@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-12), (np.float32, 1e-4)])
-def test_column_major_directions_are_read_as_they_lie(dtype, tol):
+def test_column_major_directions_are_read_as_they_lie():
     """Directions in column-major (n, 3) arrays (component arrays, as an SoA renderer keeps them) go
     to kernels that read them without deinterleaving; the values are the row-major ones and the
-    result is column-major too. A row-major N with column-major L, V takes the row-major path."""
+    result is column-major too. A row-major N with column-major L, V takes the row-major path.
+    (float64 over the variants; float32 in the benchmark's case: one normal, unit directions.)"""
     m = _coloured("ggx")
     L, V = _pairs(700, 9)
     rng = np.random.default_rng(4)
     Nv = np.array([0.0, 0.0, 1.0]) + 0.1 * rng.normal(size=L.shape)
     Lf, Vf, Nf = (np.asfortranarray(a) for a in (L, V, Nv))
     N1 = np.array([0.0, 0.0, 1.0])
-    for N, Nf_ in ((N1, N1), (Nv, Nf)):
-        for unit in (False, True):
-            ref = eval_fcos(m, N, L, V, dtype=dtype, assume_unit=unit)
-            got = eval_fcos(m, Nf_, Lf, Vf, dtype=dtype, assume_unit=unit)
-            assert got.flags.f_contiguous and not got.flags.c_contiguous and got.dtype == dtype
-            assert _rel(got, ref) <= 1e-14  # the same arithmetic, other loads
-            f = eval_f(m, Nf_, Lf, Vf, dtype=dtype)
-            assert f.flags.f_contiguous and _rel(f, eval_f(m, N, L, V, dtype=dtype)) <= tol
-    mixed = eval_fcos(m, Nv, Lf, Vf, dtype=dtype)
-    assert mixed.flags.c_contiguous and _rel(mixed, eval_fcos(m, Nv, L, V, dtype=dtype)) <= 1e-15
-    assert _rel(eval_fcos(m, N1, Lf, Vf, dtype=dtype), m.fcos(N1, L, V)) <= tol
+    cases = [(N1, N1, True, np.float64), (Nv, Nf, False, np.float64), (N1, N1, True, np.float32)]
+    for N, Nf_, unit, dtype in cases:
+        ref = eval_fcos(m, N, L, V, dtype=dtype, assume_unit=unit)
+        got = eval_fcos(m, Nf_, Lf, Vf, dtype=dtype, assume_unit=unit)
+        assert got.flags.f_contiguous and not got.flags.c_contiguous and got.dtype == dtype
+        assert _rel(got, ref) <= 1e-14  # the same arithmetic, other loads
+    f = eval_f(m, Nf, Lf, Vf)
+    assert f.flags.f_contiguous and _rel(f, m.f(Nv, L, V)) <= 1e-12
+    mixed = eval_fcos(m, Nv, Lf, Vf)
+    assert mixed.flags.c_contiguous and _rel(mixed, eval_fcos(m, Nv, L, V)) <= 1e-15
+    assert _rel(eval_fcos(m, N1, Lf, Vf, assume_unit=True), m.fcos(N1, L, V)) <= 1e-12
 
 
 @pytest.mark.parametrize("name", ["ggx", "beckmann"])

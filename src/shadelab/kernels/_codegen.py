@@ -425,12 +425,13 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
 {light_setup("a", "ja")}
 {single_pass}
 """
+    evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
     if ft == "f64":
         # float64, the accurate path, compiled for every model a report or a fit uses: one light per
-        # pass, where two would compile 35–80 % slower (the formula inlined twice as often) for 10–20 %
-        # less shading time; the speed path is float32
-        return (shade_kernel("shade", "Integral formula, one light per pass", single_lights) + "\nshade1 = shade\n"
-                + "".join(eval_kernel(*v) for v in EVAL_VARIANTS) + "\n")
+        # pass, where two compile 35–80 % slower (the formula inlined twice as often) for a few per cent
+        # (exact pow, 1080p, 4 lights: 77 ms paired, 79 ms one light per pass); the speed path is float32
+        single = shade_kernel("shade", "Integral formula, one light per pass", single_lights)
+        return single + "\nshade1 = shade\n" + evals
     paired = shade_kernel("shade", "Integral formula, two lights per pass", f"""\
         # the lights two at a time (an odd one last, beside itself at intensity 0); per pass, first
         # the lights' directions and weights at the tile's points (no light-kind branch is left in the
@@ -447,8 +448,7 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
 {pair_pass}
 """)
     single = shade_kernel("shade1", "Integral formula, one light per pass", single_lights)
-    evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
-    return paired + single + evals + "\n"
+    return paired + single + evals
 
 
 #: the evaluation kernels' variants (n_uniform, unit, divide, soa): one compiled function each, compiled

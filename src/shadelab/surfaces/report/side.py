@@ -61,9 +61,11 @@ NICE = 10
 
 
 def _lower_priority() -> None:
+    """Lower this process's priority by :data:`NICE` (the child does it first thing: a ``preexec_fn`` is
+    not safe in a parent with threads)."""
     try:
         os.nice(NICE)
-    except OSError:  # not allowed here: the same priority
+    except (OSError, AttributeError):  # not allowed here, or no nice on this platform: the same priority
         pass
 
 
@@ -77,7 +79,7 @@ def start(scene_file, folder: Path, quick: bool) -> Side:
             "quick": bool(quick), "stages": list(SIDE_STAGES)}
     try:
         proc = subprocess.Popen([sys.executable, "-m", "shadelab.surfaces.report.side"], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, preexec_fn=_lower_priority)
+                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
         proc.stdin.write(json.dumps(spec).encode())
         proc.stdin.close()
     except OSError:
@@ -86,6 +88,7 @@ def start(scene_file, folder: Path, quick: bool) -> Side:
 
 
 def main() -> int:
+    _lower_priority()
     from shadelab.render import default_scene, load_scene
     from shadelab.surfaces.report.document import Context, Section
     from shadelab.surfaces.report.stages import STAGES
