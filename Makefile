@@ -10,6 +10,10 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# the kernels of the built-in scene's report, compiled now on every core, so that the first
+	@# `shadelab analyze` runs as fast as the next (README: "Timing"); a failure here costs nothing but
+	@# that time on the first report
+	-$(BIN)/shadelab analyze --prepare
 	touch $(STAMP)
 
 install: $(STAMP)

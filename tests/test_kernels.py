@@ -504,3 +504,19 @@ def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp
     models = [shadelab.get_model("lambert", kd=0.3), shadelab.get_model("lambert_normalized", kd=(0.1, 0.2, 0.3))]
     assert precompile(models, workers=2) == 2  # no error: the report goes on
     assert not any(_is_compiled(m, "shade") for m in models)
+
+
+def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them(tmp_path, monkeypatch):
+    from shadelab.kernels import _is_compiled, precompile_start
+
+    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))
+    models = [shadelab.get_model("lambert", kd=(0.2, 0.4, 0.6)), shadelab.get_model("lambert_normalized", kd=0.5)]
+    started = precompile_start(models, lights=2, workers=2)
+    # the workers import shadelab and Numba first: none of them can have finished yet
+    assert started.count == 2 and any(p.poll() is None for p in started._procs)
+    started.close()
+    assert all(p.poll() is not None for p in started._procs)
+    assert started.wait() == 2  # nothing left to wait for; the kernels compile on first use
+    again = precompile_start(models, lights=2, workers=2)
+    assert again.wait() == 2 and all(_is_compiled(m, "shade") for m in models)
+    assert precompile_start(models, lights=2).wait() == 0

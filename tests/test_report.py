@@ -7,6 +7,7 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from shadelab.surfaces.cli import main
@@ -198,3 +199,29 @@ def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
     broken = side.start(tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True)
     assert broken.take("lobes") is None
     assert side.Side(None).take("lobes") is None
+
+
+def test_prepare_compiles_the_kernels_of_the_report_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from cli_run import run
+
+    import shadelab.kernels
+    from shadelab.models.registry import REGISTRY
+    from shadelab.render import default_scene
+    from shadelab.surfaces.report.stages import report_models
+
+    models = report_models(default_scene())
+    # every registered lobe model of the gallery, on the three spheres and the Lambert floor
+    families = {m.family.name for m in models}
+    assert {n for n, f in REGISTRY.items() if f.category != "diffuse" and not n.startswith("_")} <= families
+    seen = []
+
+    def fake_precompile(ms, dtype=np.float64, *, lights=2, workers=None):
+        seen.append((len(ms), lights))
+        return 7
+
+    monkeypatch.setattr(shadelab.kernels, "precompile", fake_precompile)
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["analyze", "--prepare"], capsys)
+    assert code == 0 and "compiled 7 kernels into the kernel cache" in out, (out, err)
+    assert seen == [(len(models), len(default_scene().lights))]
+    assert not any(tmp_path.iterdir())  # no report folder

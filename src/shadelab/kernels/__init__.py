@@ -63,8 +63,8 @@ from shadelab.kernels._codegen import FASTMATH, TILE, _module_name, cache_dir, e
 # any kernel loads; until this module is imported, shadelab runs without Numba
 mathops.jit_ready()
 
-__all__ = ["FASTMATH", "TILE", "cache_dir", "eval_f", "eval_fcos", "kernels_for", "precompile", "shade_points",
-           "threads"]
+__all__ = ["FASTMATH", "TILE", "Compiling", "cache_dir", "eval_f", "eval_fcos", "kernels_for", "precompile",
+           "precompile_start", "shade_points", "threads"]
 
 
 _DTYPES = (np.float32, np.float64)
@@ -161,18 +161,42 @@ def _compile_shade(spec) -> None:
     shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
 
 
-def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> int:
-    """Compile the ``shade`` kernels of ``models`` (``dtype``, for shading with ``lights`` lights: one
-    light has a kernel of its own) that the disk cache does not hold yet, in ``workers`` processes at
-    once (default: one per CPU), and return how many were to be compiled.
+class Compiling:
+    """Kernels being compiled by worker processes (:func:`precompile_start`): ``wait()`` for them, or
+    ``close()`` to stop them (what they did not finish compiles on first use)."""
 
-    A kernel compiles in one thread (Numba holds the GIL while it compiles, 3–20 s a model): a program
-    that knows which models it will shade (the report: its gallery) compiles them on every core first and
+    def __init__(self, procs: list, count: int):
+        self._procs = procs
+        self.count = count
+
+    def wait(self) -> int:
+        """Wait until every worker has finished; the number of kernels that were to be compiled."""
+        for p in self._procs:
+            p.wait()
+        return self.count
+
+    def close(self) -> None:
+        """Stop the workers that are still compiling."""
+        for p in self._procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> Compiling:
+    """Start compiling the ``shade`` kernels of ``models`` (``dtype``, for shading with ``lights`` lights:
+    one light has a kernel of its own) that the disk cache does not hold yet, in ``workers`` processes at
+    once (default: one per CPU), and return at once: the caller goes on with work that needs no kernel
+    and calls ``wait()`` before its first render.
+
+    A kernel compiles in one thread (Numba holds the GIL while it compiles, 1–3 s a model): a program
+    that knows which models it will shade (the report: its gallery) compiles them on every core and
     then loads them from the cache. The models go to the workers as plain data (family, options,
     parameter values) on their standard input, as the model study's tasks do; each worker is a fresh
     ``python -m shadelab.kernels.warm`` (not a multiprocessing child, which would import the caller's
     ``__main__`` again). A worker that fails costs nothing but time: what it did not compile is compiled
-    on first use, with the same results. With one model, or one CPU, this process compiles it.
+    on first use, with the same results. With one model, or one CPU, this process compiles it (before
+    returning).
     """
     dt = _dtype(dtype)
     entry = _shade_entry(dt, lights)
@@ -188,7 +212,7 @@ def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None
     if n_workers <= 1:
         for spec in todo:
             _compile_shade(spec)
-        return len(todo)
+        return Compiling([], len(todo))
     import json
     import subprocess
     import sys
@@ -203,9 +227,13 @@ def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None
             p.stdin.close()
         except OSError:  # no worker process here (or it died at once): its models compile on first use
             continue
-    for p in procs:
-        p.wait()
-    return len(todo)
+    return Compiling(procs, len(todo))
+
+
+def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> int:
+    """Compile the ``shade`` kernels of ``models`` that the disk cache does not hold yet, in parallel
+    worker processes, and return how many were to be compiled (:func:`precompile_start`, then wait)."""
+    return precompile_start(models, dtype, lights=lights, workers=workers).wait()
 
 
 def _shade_entry(dt, nlights: int) -> str:

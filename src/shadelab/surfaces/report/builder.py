@@ -88,6 +88,9 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
             take_side()
         finally:
             beside.close()
+            compiling = ctx.cache.pop("compiling", None)  # kernel workers of a stage that failed
+            if compiling is not None:
+                compiling.close()
         sections = [sections[key] for key, _, _ in stages]
         if progress:
             progress("writing", 1.0)

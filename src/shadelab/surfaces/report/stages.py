@@ -76,6 +76,7 @@ def gallery(ctx, s):
     s.blocks.append(Block("heading", text="Classic, physically based and empirical models"))
     timings = []
     gbuf = _gbuffer(ctx, width)
+    _compiled(ctx)
     for name, fam in REGISTRY.items():
         if fam.category == "diffuse" or name.startswith("_"):
             continue
@@ -683,16 +684,39 @@ def _rank_disagreements(rows) -> list[tuple[str, int, int]]:
     return out
 
 
-def _precompile(ctx) -> None:
-    """Compile the kernels of the gallery's models (every registered model on this scene) on all cores
-    before the first render: with a cold kernel cache they take 3–20 s a model, which the renders would
-    otherwise compile one after another. (The realism renders shade a few thousand pixels per material,
-    which :func:`shadelab.shade` gives to NumPy: no kernel to compile.)"""
+def report_models(scene) -> list:
+    """The models the gallery shades: every registered model's translation of ``scene``'s materials (the
+    kernels a report of ``scene`` compiles)."""
+    models = [mat.model for name, fam in REGISTRY.items() if fam.category != "diffuse" and not name.startswith("_")
+              for mat in scene_with(scene, name).materials.values()]
+    return [m for m in models if getattr(m, "family", None) is not None]
+
+
+def prepare_kernels(scene) -> int:
+    """Compile the kernels of a report of ``scene`` (:func:`report_models`) that the kernel cache lacks,
+    on every core, and return how many were compiled (``shadelab analyze --prepare``; ``make install``
+    runs it for the built-in scene)."""
     from shadelab.kernels import precompile
 
-    models = [mat.model for name, fam in REGISTRY.items() if fam.category != "diffuse" and not name.startswith("_")
-              for mat in scene_with(ctx.scene, name).materials.values()]
-    precompile([m for m in models if getattr(m, "family", None) is not None], lights=len(ctx.scene.lights))
+    return precompile(report_models(scene), lights=len(scene.lights))
+
+
+def _precompile(ctx) -> None:
+    """Start compiling the kernels of the gallery's models (every registered model on this scene) on all
+    cores, in worker processes, at the report's start: with a cold kernel cache they take 1–3 s a model,
+    which the renders would otherwise compile one after another. The stages before the gallery need no
+    kernel (the realism and lossless renders shade a few thousand pixels, which :func:`shadelab.shade`
+    gives to NumPy) and run meanwhile; :func:`_compiled` waits for the workers before the first render."""
+    from shadelab.kernels import precompile_start
+
+    ctx.cache["compiling"] = precompile_start(report_models(ctx.scene), lights=len(ctx.scene.lights))
+
+
+def _compiled(ctx) -> None:
+    """Wait for the kernels :func:`_precompile` started compiling (nothing to wait for if it did not run)."""
+    compiling = ctx.cache.pop("compiling", None)
+    if compiling is not None:
+        compiling.wait()
 
 
 def findings(ctx, s):
