@@ -241,11 +241,13 @@ def test_ciede2000_sharma_2005_table_through_the_image_path():
     assert true.min() >= 0.0 and test.min() >= 0.0
     np.testing.assert_allclose(im.linear_rgb_to_lab(true), SHARMA_2005[None, :, 0:3], atol=1e-9)
     emap = im.delta_e_ciede2000_map(true, test, white=1.0)[0]
-    # pair 4 sits exactly at |Δh′| = 180°, where the mean hue h̄′ jumps by 180° (Sharma, Wu & Dalal 2005
-    # list it beside pair 5 for that reason): the round trip through RGB moves its Lab by ~1e-12, which
-    # may take it to either side, 7.1792 (the table's) or 7.2195 (pair 5's). Every other pair: exact.
-    assert min(abs(emap[3] - 7.1792), abs(emap[3] - 7.2195)) <= 1e-4, emap[3]
-    others = np.arange(len(SHARMA_2005)) != 3
+    # pairs 4 and 8 sit exactly at |Δh′| = 180°, where the mean hue h̄′ jumps by 180° (Sharma, Wu & Dalal
+    # 2005 list each beside its neighbour for that reason): the round trip through RGB moves their Lab by
+    # ~1e-12, which may take each to either side (which one depends on the platform's last-bit rounding),
+    # the table's value or its neighbour's: 7.1792 or 7.2195, 4.8045 or 4.7461. Every other pair: exact.
+    for i, sides in ((3, (7.1792, 7.2195)), (7, (4.8045, 4.7461))):
+        assert min(abs(emap[i] - v) for v in sides) <= 1e-4, (i, emap[i])
+    others = ~np.isin(np.arange(len(SHARMA_2005)), (3, 7))
     np.testing.assert_allclose(emap[others], SHARMA_2005[others, 6], atol=1e-4)  # the table prints 4 decimals
     assert im.delta_e_ciede2000(true, test, white=1.0) == pytest.approx(emap.mean(), rel=1e-12)
 
@@ -433,3 +435,19 @@ def test_dtypes_are_computed_in_float64(dtype):
         reference = metric(true.astype(np.float64), test.astype(np.float64))
         assert metric(t, s) == pytest.approx(reference, rel=1e-12)
     assert im.rmse_map(t, s).dtype == np.float64
+
+
+def test_object_maps_are_the_masked_comparison_without_its_other_metrics():
+    rng = np.random.default_rng(7)
+    ref = rng.uniform(0.0, 2.0, (40, 60, 3))
+    test = ref * rng.uniform(0.9, 1.1, ref.shape)
+    mask = np.zeros((40, 60), bool)
+    mask[5:30, 10:45] = True
+    ref[~mask] *= 3.0  # the white level is the maximum over the mask, not over the frame
+    fmap, demap = im.object_maps(ref, test, mask)
+    whole = im.compare_images(ref, test, mask=mask)
+    assert np.mean(fmap[mask]) == whole["flip"]
+    assert np.mean(demap[mask]) == whole["delta_e_ciede2000"]
+    np.testing.assert_array_equal(demap, im.delta_e_ciede2000_map(ref, test, white=ref[mask].max()))
+    with pytest.raises(ShadelabError, match="select a pixel"):
+        im.object_maps(ref, test, np.zeros((40, 60), bool))

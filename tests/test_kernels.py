@@ -396,7 +396,10 @@ def test_column_major_directions_are_read_as_they_lie():
         ref = eval_fcos(m, N, L, V, dtype=dtype, assume_unit=unit)
         got = eval_fcos(m, Nf_, Lf, Vf, dtype=dtype, assume_unit=unit)
         assert got.flags.f_contiguous and not got.flags.c_contiguous and got.dtype == dtype
-        assert _rel(got, ref) <= 1e-14  # the same arithmetic, other loads
+        # float64: the same arithmetic, other loads. float32: the reciprocal square roots are hardware
+        # estimates refined once (arcp), and LLVM may pick another estimate instruction for the other
+        # loop (its vector width, its scalar remainder): a few float32 ulp apart (AVX-512: 1e-8)
+        assert _rel(got, ref) <= (1e-14 if dtype == np.float64 else 2.0**-21)
     f = eval_f(m, Nf, Lf, Vf)
     assert f.flags.f_contiguous and _rel(f, m.f(Nv, L, V)) <= 1e-12
     mixed = eval_fcos(m, Nv, Lf, Vf)

@@ -196,8 +196,18 @@ def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
                 assert (tmp_path / "child" / b.src).stat().st_size > 500
         assert wall > 0 and cpu > 0
     assert child.take("gallery") is None  # not a side stage
+    # the realism comparison the findings quote: the same renders and scores as computed here
+    got = child.value("realism")
+    assert got is not None
+    theirs, (wall, cpu) = got
+    ours = stages._realism(here)
+    assert wall > 0 and [(label, sc) for label, sc, _ in theirs["results"]] == \
+           [(label, sc) for label, sc, _ in ours["results"]]
+    for label, img in ours["renders"].items():
+        np.testing.assert_array_equal(theirs["renders"][label], img)
+    assert child.value("gallery") is None  # not a side value
     broken = side.start(tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True)
-    assert broken.take("lobes") is None
+    assert broken.take("lobes") is None and broken.value("realism") is None
     assert side.Side(None).take("lobes") is None
 
 

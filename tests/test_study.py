@@ -79,8 +79,9 @@ def test_sigkill_then_rerun_resumes_without_loss_or_repetition(tmp_path):
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     journal = Journal(out)
     deadline = time.time() + 240
+    # polled often: on a fast machine the nine small tasks finish within a fraction of a second
     while time.time() < deadline and len(journal.rows()) < 3 and proc.poll() is None:
-        time.sleep(0.2)
+        time.sleep(0.005)
     assert proc.poll() is None, "the run finished before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()

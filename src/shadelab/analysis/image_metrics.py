@@ -796,6 +796,19 @@ def compare_images(
     return (metrics, fmap) if return_flip_map else metrics
 
 
+def object_maps(image_true: ArrayLike, image_test: ArrayLike, mask: ArrayLike) -> tuple[NDArray, NDArray]:
+    """The per-pixel HDR-FLIP map and CIEDE2000 map of a test render against a reference, white level the
+    reference's maximum over ``mask`` (the objects compared): the two maps whose means over the mask are
+    the ``flip`` and ``delta_e_ciede2000`` of :func:`compare_images` with that mask, without its other
+    metrics (for means and percentiles over the objects, as the report's comparisons take them)."""
+    true, test = _check_pair(image_true, image_test, nonnegative=True)
+    m = np.asarray(mask, dtype=bool)
+    if m.shape != true.shape[:2] or not m.any():
+        raise ShadelabError(f"mask must have the images' shape {true.shape[:2]} and select a pixel")
+    fmap, _ = _flip_eval(true, test, "hdr", None, None, "aces", None)
+    return fmap, delta_e_ciede2000_map(true, test, white=_white_level(true[m][None], None))
+
+
 def _compare_masked(true, test, mask, white, luminance_scale, return_flip_map):
     m = np.asarray(mask, dtype=bool)
     if m.shape != true.shape[:2]:

@@ -12,8 +12,8 @@ _OFFSETS = [(4, 3), (4, -9), (-4, 3), (-4, -9), (4, 11), (4, -17), (-4, 11), (-4
 
 def place_labels(fig, ax, texts) -> None:
     """Move each annotation to the first of :data:`_OFFSETS` where its box overlaps no label placed
-    before it (a greedy placement, left to right), so that no two labels collide."""
-    fig.canvas.draw()
+    before it (a greedy placement, left to right), so that no two labels collide. Call it after the
+    figure's layout (its axes in their final place); it measures the labels without drawing the figure."""
     renderer = fig.canvas.get_renderer()
     frame = ax.get_window_extent(renderer)
     placed = []

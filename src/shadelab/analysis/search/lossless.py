@@ -218,16 +218,14 @@ def image_evidence(forms: Sequence[Candidate], *, width: int = 320, height: int 
         for key, c in zip(temp, forms, strict=True):
             for name, scene, labels, gbuf, mask, ref in prepared:
                 img = _shade(gbuf, scene, key)
-                metrics, fmap = im.compare_images(ref, img, mask=mask, return_flip_map=True)
-                white = float(ref[mask].max())
-                demap = im.delta_e_ciede2000_map(ref, img, white=white)
+                fmap, demap = im.object_maps(ref, img, mask)
                 per_object = {k: float(fmap[gbuf.material_id == gbuf.materials.index(k)].mean())
                               for k in labels if (gbuf.material_id == gbuf.materials.index(k)).any()}
                 worst = max(per_object, key=per_object.get)  # ties (all 0: identical renders) go to the first
                 row = {"form": c.name, "weight": float(c.weight), "max_err": float(c.max_err), "scene": name,
-                       "flip": metrics["flip"], "flip_p99": float(np.percentile(fmap[mask], 99)),
+                       "flip": float(np.mean(fmap[mask])), "flip_p99": float(np.percentile(fmap[mask], 99)),
                        "flip_max": float(fmap[mask].max()),
-                       "delta_e": metrics["delta_e_ciede2000"], "delta_e_p99": float(np.percentile(demap[mask], 99)),
+                       "delta_e": float(np.mean(demap[mask])), "delta_e_p99": float(np.percentile(demap[mask], 99)),
                        "worst": labels[worst] if per_object[worst] > 0 else "none: identical",
                        "worst_flip": per_object[worst],
                        "pixels": int(mask.sum())}

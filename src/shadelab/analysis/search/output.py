@@ -73,15 +73,15 @@ def plot_front(result: SearchResult, path: str | Path) -> None:
     ax.axhline(floor, color="0.5", ls=":", lw=0.8, label=f"error 0 (exact forms) drawn at {floor:g}")
     ax.set_yscale("log")
     ax.set_ylim(floor * 0.7, 1.0)
-    fig.tight_layout()
-    place_labels(fig, ax, labels)
     ax.set_xlabel("cost per evaluation [add-equivalents: traced op counts × weights, pow = 20]")
     lo, hi = result.settings["n_range"]
     ax.set_ylabel(f"max |f − xⁿ| over θ ∈ [0, π/2] and n ∈ [{lo:g}, {hi:g}]  [absolute]")
     ax.set_title("Cheap forms of the specular power xⁿ: cost against error")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7.5, loc="lower left", framealpha=0.9)
+    # one layout, then the labels placed in the axes it leaves (they stay inside the axes' frame)
     fig.tight_layout()
+    place_labels(fig, ax, labels)
     path = Path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")

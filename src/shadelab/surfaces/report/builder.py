@@ -47,6 +47,17 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
         # both cores for part of its time (compiled renders, image metrics), and the child takes what
         # it leaves; the stages after it are single-threaded
         beside = side.start(scene_file, folder, quick) if rebuildable else side.Side(None)
+
+        def from_side(key):
+            got = beside.value(key)
+            if got is None:
+                return None
+            value, (wall, cpu) = got
+            title = side.SIDE_VALUES[key][1]
+            ctx.cache.setdefault("stage_seconds", []).append((f"{title} (second process)", wall, cpu))
+            return value
+
+        ctx.from_side = from_side
         sections = {}
         stages = STAGES
 

@@ -38,6 +38,9 @@ class Context:
         self.images = folder / "images"
         self.images.mkdir(parents=True, exist_ok=True)
         self.cache: dict = {}
+        #: ``from_side(key)``: the cache value ``key`` computed by the report's second process
+        #: (:mod:`shadelab.surfaces.report.side`), or None: compute it here
+        self.from_side = lambda key: None
         self.width = 200 if quick else scene.width
         self.height = int(round(self.width * scene.height / scene.width))
 

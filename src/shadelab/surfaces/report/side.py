@@ -1,13 +1,14 @@
-"""Report stages run beside the main process, on a second core: ``python -m shadelab.surfaces.report.side``.
+"""Report work run beside the main process, on a second core: ``python -m shadelab.surfaces.report.side``.
 
-:data:`SIDE_STAGES` (the lobes and the equivalences) depend on nothing the other stages compute: the
-report starts a fresh interpreter for them at a lower priority when it begins (:func:`start`) and
-takes their sections at the end (:meth:`Side.take`), so they are drawn on the core the main process
-leaves idle. The child gets the scene as the report does (the built-in scene, or
-the TOML file it was loaded from: a scene object itself cannot be pickled, its models hold
-closures), writes its figures into the report's folder and answers with the sections, pickled, on
-standard output. If it cannot start or fails, the report runs those stages itself: the same code,
-the same results, only later.
+:data:`SIDE_VALUES` (the realism comparison, which the findings quote) and :data:`SIDE_STAGES` (the
+lobes and the equivalences) depend on nothing the other stages compute: the report starts a fresh
+interpreter for them at a lower priority when it begins (:func:`start`), and takes each result when it
+needs it (:meth:`Side.value`, :meth:`Side.take`), so they are computed on the core the main process
+leaves idle. The child gets the scene as the report does (the built-in scene, or the TOML file it
+was loaded from: a scene object itself cannot be pickled, its models hold closures), writes its
+figures into the report's folder and answers on standard output with one pickled frame per result,
+the values first, each as soon as it is done. If it cannot start or fails, the report computes what
+did not arrive itself: the same code, the same results, only later.
 """
 
 from __future__ import annotations
@@ -17,37 +18,66 @@ import os
 import pickle
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
-#: the stages the child runs (keys of :data:`shadelab.surfaces.report.stages.STAGES`)
+#: the values of the report's cache the child computes first, in this order: key -> (the function of
+#: :mod:`shadelab.surfaces.report.stages` that computes it, its name in the report's list of stage times)
+SIDE_VALUES = {"realism": ("_realism", "Realism in images: renders and scores")}
+#: the stages the child runs after them (keys of :data:`shadelab.surfaces.report.stages.STAGES`)
 SIDE_STAGES = ("lobes", "equivalences")
 
 
 class Side:
-    """A running child (or none) and the sections it answered with."""
+    """A running child (or none) and the results it has answered with so far (read as they come, by a
+    thread: a child never waits on a full pipe)."""
 
     def __init__(self, proc: subprocess.Popen | None):
         self._proc = proc
-        self._sections: dict | None = None
+        self._got: dict = {}
+        self._ended = proc is None
+        self._cond = threading.Condition()
+        if proc is not None:
+            threading.Thread(target=self._read, name="shadelab-report-side", daemon=True).start()
 
     @property
     def running(self) -> bool:
         """Whether a child was started (its stages are to be taken from it)."""
         return self._proc is not None
 
+    def _read(self) -> None:
+        while True:
+            try:
+                kind, key, payload, seconds = pickle.load(self._proc.stdout)
+            except Exception:  # noqa: BLE001 - the end of the output, or a damaged frame: no more answers
+                with self._cond:
+                    self._ended = True
+                    self._cond.notify_all()
+                return
+            with self._cond:
+                self._got[(kind, key)] = (payload, seconds)
+                self._cond.notify_all()
+
+    def _result(self, kind: str, key: str):
+        """The child's frame ``(kind, key)``, once it has arrived; None when the child's output ended
+        without it (the child failed)."""
+        with self._cond:
+            self._cond.wait_for(lambda: (kind, key) in self._got or self._ended)
+            return self._got.get((kind, key))
+
+    def value(self, key: str):
+        """``(value, seconds)`` of the cache entry ``key`` from the child, or None (not a side value, no
+        child, or the child failed: the caller computes it)."""
+        return self._result("value", key) if key in SIDE_VALUES else None
+
     def take(self, key: str):
         """``(section, ctx_cache_entries, seconds)`` of stage ``key`` from the child, or None (not a side
         stage, no child, or the child failed: the caller runs the stage)."""
-        if key not in SIDE_STAGES or self._proc is None:
+        if key not in SIDE_STAGES:
             return None
-        if self._sections is None:
-            try:
-                out = self._proc.stdout.read()
-                self._sections = pickle.loads(out) if self._proc.wait() == 0 else {}
-            except Exception:  # noqa: BLE001 - a damaged answer is no answer: the stage runs here
-                self._sections = {}
-        return self._sections.get(key)
+        got = self._result("stage", key)
+        return None if got is None else (*got[0], got[1])
 
     def close(self) -> None:
         if self._proc is not None and self._proc.poll() is None:
@@ -70,13 +100,13 @@ def _lower_priority() -> None:
 
 
 def start(scene_file, folder: Path, quick: bool) -> Side:
-    """Start the child for the side stages of a report of the scene in ``scene_file`` (None: the built-in
+    """Start the child for the side values and stages of a report of the scene in ``scene_file`` (None: the built-in
     scene) written to ``folder``; no child on a single CPU (it would only add its start-up)."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if cpus < 2:
         return Side(None)
     spec = {"scene_file": None if scene_file is None else str(Path(scene_file).resolve()), "folder": str(folder),
-            "quick": bool(quick), "stages": list(SIDE_STAGES)}
+            "quick": bool(quick), "values": list(SIDE_VALUES), "stages": list(SIDE_STAGES)}
     try:
         proc = subprocess.Popen([sys.executable, "-m", "shadelab.surfaces.report.side"], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
@@ -90,21 +120,30 @@ def start(scene_file, folder: Path, quick: bool) -> Side:
 def main() -> int:
     _lower_priority()
     from shadelab.render import default_scene, load_scene
+    from shadelab.surfaces.report import stages
     from shadelab.surfaces.report.document import Context, Section
-    from shadelab.surfaces.report.stages import STAGES
 
     spec = json.loads(sys.stdin.read())
     scene = load_scene(spec["scene_file"]) if spec["scene_file"] else default_scene()
     ctx = Context(scene, Path(spec["folder"]), spec["quick"])
-    done = {}
-    for key, title, stage in STAGES:
+    # the frames go to the parent on the original standard output; anything a library prints goes nowhere
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+
+    def send(kind, key, payload, t0, c0):
+        pickle.dump((kind, key, payload, (time.perf_counter() - t0, time.process_time() - c0)), out)
+        out.flush()
+
+    for key in spec["values"]:
+        t0, c0 = time.perf_counter(), time.process_time()
+        getattr(stages, SIDE_VALUES[key][0])(ctx)
+        send("value", key, ctx.cache[key], t0, c0)
+    for key, title, stage in stages.STAGES:
         if key in spec["stages"]:
             section = Section(key, title)
             t0, c0 = time.perf_counter(), time.process_time()
             stage(ctx, section)
-            done[key] = (section, {k: v for k, v in ctx.cache.items() if k == key},
-                         (time.perf_counter() - t0, time.process_time() - c0))
-    sys.stdout.buffer.write(pickle.dumps(done))
+            send("stage", key, (section, {k: v for k, v in ctx.cache.items() if k == key}), t0, c0)
     return 0
 
 

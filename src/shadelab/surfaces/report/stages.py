@@ -280,11 +280,9 @@ def realism_images(ctx, assignment, fits) -> tuple[np.ndarray, dict[str, np.ndar
 def realism_scores(reference, image, mask, object_masks) -> tuple[dict, np.ndarray]:
     """Mean and 99th percentile of HDR-FLIP and ΔE2000 over ``mask``, the mean FLIP per object mask,
     and the FLIP map (white level: the reference's maximum over the mask)."""
-    m, fmap = image_metrics.compare_images(reference, image, mask=mask, return_flip_map=True)
-    white = float(reference[mask].max())
-    de = image_metrics.delta_e_ciede2000_map(reference, image, white=white)
-    out = {"flip": m["flip"], "flip_p99": float(np.percentile(fmap[mask], 99)), "delta_e": m["delta_e_ciede2000"],
-           "delta_e_p99": float(np.percentile(de[mask], 99)),
+    fmap, de = image_metrics.object_maps(reference, image, mask)
+    out = {"flip": float(np.mean(fmap[mask])), "flip_p99": float(np.percentile(fmap[mask], 99)),
+           "delta_e": float(np.mean(de[mask])), "delta_e_p99": float(np.percentile(de[mask], 99)),
            "objects": {k: float(fmap[om].mean()) for k, om in object_masks.items()}}
     return out, fmap
 
@@ -295,6 +293,10 @@ def _realism(ctx) -> dict:
     sorted by mean FLIP. ``{"skip": reason}`` when it cannot be made."""
     if "realism" in ctx.cache:
         return ctx.cache["realism"]
+    beside = ctx.from_side("realism")  # computed by the report's second process meanwhile
+    if beside is not None:
+        ctx.cache["realism"] = beside
+        return beside
     fits = fits_by_model(_study_rows(ctx))
     assignment = realism_assignment(ctx.scene)
     needed = set(assignment.values())
@@ -722,6 +724,13 @@ def _compiled(ctx) -> None:
 def findings(ctx, s):
     s.intro = "What this analysis found, with the numbers; each point links to its evidence below."
     _precompile(ctx)
+    # this process's own work first (the xⁿ search and its image evidence); the realism comparison is
+    # computed by the second process meanwhile, and taken after them
+    result = _search(ctx)
+    from shadelab.analysis.search.lossless import JND_DELTA_E, VISIBLE_FLIP
+    from shadelab.surfaces.report.lossless import evidence
+
+    lossless_rec = evidence(ctx)[3]
     items = []
     st = _study(ctx)
     if st is not None and st["losses"]:
@@ -776,7 +785,6 @@ def findings(ctx, s):
                      + f", worst {_short(res[-1][0])} ({res[-1][1]['flip']:.3f})"
                      + (f"; Torrance–Sparrow ranks {ts} of {len(res)}" if ts else "")
                      + ". <a href='#realism'>Realism in images</a>.")
-    result = _search(ctx)
     rec = []
     for b in (8, 12, 16):
         ok = [c for c in result.front if c.weight <= b]
@@ -785,10 +793,6 @@ def findings(ctx, s):
             rec.append(f"≤ {b}: <b>{best.name}</b> (max error {best.max_err:.2g})")
     items.append("<b>Cheap xⁿ per budget</b> (weighted cost; exact pow costs 20), max error over n = 10…1000: "
                  + "; ".join(rec) + ". <a href='#simplification'>Front and code</a>.")
-    from shadelab.analysis.search.lossless import JND_DELTA_E, VISIBLE_FLIP
-    from shadelab.surfaces.report.lossless import evidence
-
-    lossless_rec = evidence(ctx)[3]
     items.append("<b>Visually lossless xⁿ</b> (the cheapest front form whose 99th-percentile HDR-FLIP ≤ "
                  f"{VISIBLE_FLIP:g} and ΔE2000 ≤ {JND_DELTA_E:g} on the default and the measured scene): "
                  + (f"<b>{lossless_rec['form']}</b>, weighted cost {lossless_rec['weight']:g}"
