@@ -468,10 +468,19 @@ def test_float32_error_of_sharp_lobes_is_bounded(name, kw, bound):
     assert err <= bound, err
 
 
+def _cold_cache(path, monkeypatch) -> None:
+    """An empty kernel cache at ``path`` for this test, and no kernel module loaded from another cache
+    (a module loaded by an earlier test would keep compiling into its own folder)."""
+    from shadelab.kernels import _codegen
+
+    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(path))
+    monkeypatch.setattr(_codegen, "_modules", {})
+
+
 def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, monkeypatch):
     from shadelab.kernels import _is_compiled, precompile
 
-    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))  # a cold cache (the workers inherit it)
+    _cold_cache(tmp_path, monkeypatch)  # the workers inherit it
     a = shadelab.get_model("lambert", kd=(0.2, 0.4, 0.6))
     b = shadelab.get_model("lambert_normalized", kd=0.5)
     same_kernel = shadelab.get_model("lambert", kd=(0.3, 0.1, 0.6))  # same options and grey mask as a
@@ -498,7 +507,7 @@ def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp
 
     from shadelab.kernels import _is_compiled, precompile
 
-    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))
+    _cold_cache(tmp_path, monkeypatch)
 
     def no_process(*args, **kwargs):
         raise OSError("no processes here")
@@ -512,7 +521,7 @@ def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp
 def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them(tmp_path, monkeypatch):
     from shadelab.kernels import _is_compiled, precompile_start
 
-    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))
+    _cold_cache(tmp_path, monkeypatch)
     models = [shadelab.get_model("lambert", kd=(0.2, 0.4, 0.6)), shadelab.get_model("lambert_normalized", kd=0.5)]
     started = precompile_start(models, lights=2, workers=2)
     # the workers import shadelab and Numba first: none of them can have finished yet
@@ -523,3 +532,71 @@ def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them
     again = precompile_start(models, lights=2, workers=2)
     assert again.wait() == 2 and all(_is_compiled(m, "shade") for m in models)
     assert precompile_start(models, lights=2).wait() == 0
+
+
+def _random_values(family, rng) -> dict:
+    """Grey values of every parameter of ``family``, drawn in its range (log ranges for exponents)."""
+    out = {}
+    for p in family.params:
+        hi = p.high if np.isfinite(p.high) else p.low + 10.0
+        if p.scale == "log":
+            out[p.name] = float(np.exp(rng.uniform(np.log(max(p.low, 1e-3)), np.log(min(hi, 1e3)))))
+        else:
+            out[p.name] = float(rng.uniform(p.low, min(hi, p.low + 10.0)))
+    return out
+
+
+def test_affine_and_unread_declarations_hold_over_the_registry():
+    """``ModelFamily.affine``: fcos(v) = fcos(0) + v·(fcos(1) − fcos(0)) in each declared parameter, for every
+    option and random values of the others; ``unread_params``: another value of such a parameter changes no
+    bit of fcos. (The kernels evaluate coloured models by these declarations.)"""
+    from shadelab.analysis.validation import option_combinations
+
+    rng = np.random.default_rng(11)
+    L, V = _pairs(400, 21)
+    N = np.array([0.0, 0.0, 1.0])
+    checked = 0
+    for name, fam in REGISTRY.items():
+        for opts in option_combinations(fam):
+            values = _random_values(fam, rng)
+
+            def fcos(name=name, opts=opts, values=values, **change):
+                return get_model(name, **opts, **{**values, **change}).fcos(N, L, V)
+
+            base = fcos()
+            for k in fam.affine:
+                f0, f1, v = fcos(**{k: 0.0}), fcos(**{k: 1.0}), values[k]
+                assert _rel(f0 + v * (f1 - f0), base) <= 1e-12, (name, opts, k)
+                checked += 1
+            for k in fam.unread_params(get_model(name, **opts).options):
+                p = fam.param(k)
+                other = p.low + 0.37 * (min(p.high, p.low + 5.0) - p.low)
+                np.testing.assert_array_equal(fcos(**{k: other}), base, err_msg=f"{name} {opts} reads {k}")
+                checked += 1
+    assert checked > 200
+    assert "kd" not in REGISTRY["oren_nayar"].affine  # its full form has a kd² term
+
+
+@pytest.mark.parametrize("name", ["blinn", "ggx", "cook_torrance", "disney"])
+def test_a_coloured_kd_beside_grey_lobes_takes_two_evaluations_and_equals_the_reference(name, scene):
+    """A coloured kd (and a coloured ka, which no formula reads, and coloured conductor indices, which the
+    default Fresnel forms do not read): the kernels form the channels from two evaluations."""
+    from shadelab.kernels import _grey
+    from shadelab.kernels._codegen import affine_channel
+
+    fam = REGISTRY[name]
+    kwargs = {"kd": (0.7, 0.35, 0.1)}
+    kwargs.update({k: (0.1, 0.2, 0.3) for k in ("ka",) if k in fam.param_names})
+    kwargs.update({k: (0.2, 0.9, 1.7) for k in ("eta", "k") if k in fam.param_names})
+    m = get_model(name, **kwargs)
+    assert affine_channel(fam, _grey(m)) == fam.param_names.index("kd")
+    args = (m, scene["P"], scene["N"], scene["eye"], scene["lights"])
+    ref = shade_numpy(*args, ambient=0.3, ka=(0.1, 0.2, 0.3), visibility=scene["vis"])
+    out = shade(*args, ambient=0.3, ka=(0.1, 0.2, 0.3), visibility=scene["vis"], backend="kernel")
+    assert np.abs(ref).max() > 0 and _rel(out, ref) <= 1e-12
+    L, V = _pairs(3000, 5)
+    Nn = np.array([0.0, 0.0, 1.0])
+    assert _rel(eval_fcos(m, Nn, L, V), m.fcos(Nn, L, V)) <= 1e-12
+    if name in ("blinn", "ggx"):
+        got = eval_fcos(m, Nn.astype(np.float32), L.astype(np.float32), V.astype(np.float32), dtype=np.float32)
+        assert _rel(got, m.fcos(Nn, L, V)) <= 1e-4

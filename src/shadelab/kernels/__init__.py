@@ -117,7 +117,11 @@ def _run(fn, n_items: int, *args) -> None:
 
 
 def _grey(model) -> tuple[bool, ...]:
-    return tuple(bool(np.all(model.values[p.name] == model.values[p.name][0])) for p in model.family.params)
+    """Per parameter: the same value on the three channels, or not read by the formula with the model's
+    options (``ModelFamily.unread_params``): the kernels read it from channel 0."""
+    unread = model.family.unread_params(dict(model.options))
+    return tuple(p.name in unread or bool(np.all(model.values[p.name] == model.values[p.name][0]))
+                 for p in model.family.params)
 
 
 def kernels_for(model):

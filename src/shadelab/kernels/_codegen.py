@@ -34,7 +34,18 @@ A parameter whose value is the same on the three channels (an exponent, a roughn
 channel 0 for all three channel evaluations. After inlining, every sub-expression that depends only
 on the geometry and on grey parameters (``N·H``, ``pow(N·H, n)``, a GGX ``D``…) is then identical in
 the three channel evaluations, and LLVM computes it once (common-subexpression elimination). Which
-parameters are grey is part of the key, so the generated code stays exact for any values.
+parameters are grey is part of the key, so the generated code stays exact for any values. A parameter the
+formula does not read with the model's options (the ambient ``ka``, another Fresnel form's indices:
+``ModelFamily.unread_params``) counts as grey.
+
+Affine parameters
+-----------------
+Where the one coloured parameter is one the formula is affine in (``ModelFamily.affine``: kd, the
+diffuse colour, beside grey lobes; a registry-wide test checks each declaration), the formula is
+evaluated at 0 and at 1 of it and each channel is ``f(0) + v·(f(1) − f(0))`` (:func:`affine_channel`):
+two inlined copies of the formula instead of three, the same values up to rounding (1e-14 against the
+reference). Measured 2026-12-21 (AMD EPYC): the report's 21 kernels compile in 32 s instead of 36 s one
+after another; the shading time is unchanged (LLVM had merged the copies' grey arithmetic already).
 """
 
 from __future__ import annotations
@@ -263,16 +274,30 @@ def _family_digest(family, formula=None) -> str:
     return digest
 
 
-def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...]) -> str:
+def affine_channel(family, grey: tuple[bool, ...]) -> int | None:
+    """The position of the one parameter that differs between the colour channels, where the formula is
+    affine in it (``ModelFamily.affine``: a coloured kd beside a grey lobe), else None. The kernels then
+    evaluate the formula at 0 and at 1 of it and form each channel as ``f(0) + v·(f(1) − f(0))``: two
+    evaluations a light instead of three (the same values up to rounding, tested against the
+    reference)."""
+    coloured = [k for k, g in enumerate(grey) if not g]
+    if len(coloured) == 1 and family.params[coloured[0]].name in family.affine:
+        return coloured[0]
+    return None
+
+
+def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...], affine: int | None = None) -> str:
     """Source of the shade / eval kernels of one precision: ``ft`` the float type name ("f64"/"f32"),
-    ``sfx`` the suffix of the formula names (the float32 variants of :mod:`shadelab.kernels._f32`)."""
+    ``sfx`` the suffix of the formula names (the float32 variants of :mod:`shadelab.kernels._f32`);
+    ``affine``: see :func:`affine_channel`."""
 
     # Grey parameters are read into locals before the loops: a load from ``params`` inside a loop
     # could alias the stores to the buffers as far as LLVM knows, so it would stay in the loop, and
     # with it everything computed from the parameter (such as the underflow bound of vecmath.power).
     # Per-channel parameters stay loads in the loop (measured: hoisting them too made formula (5)
     # 1.4× slower, the loop then keeps more values live across iterations).
-    used = sorted({(0, k) for k in range(n_params) if grey[k]}) or [(0, 0)]
+    used = sorted({(0, k) for k in range(n_params) if grey[k]}
+                  | ({(c, affine) for c in range(3)} if affine is not None else set())) or [(0, 0)]
     load_params = "\n".join(f"    p{c}_{k} = {ft}(params[{c}, {k}])" for c, k in used)
 
     def par(c: int) -> str:
@@ -287,9 +312,17 @@ def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...]) -> 
     # same local in every channel, so LLVM computes what depends only on it once.
     p0, p1, p2 = par(0), par(1), par(2)
 
+    def at(value: str) -> str:
+        """The parameter tuple with the affine parameter set to ``value`` (the others grey)."""
+        items = [value if k == affine else f"p0_{k}" for k in range(n_params)]
+        return "(" + ", ".join(items) + ("," if n_params == 1 else "") + ")"
+
     def channels(f: str, light: str) -> list[str]:
         """The three channels' values ``{f}0 {f}1 {f}2`` of the formula for the light direction ``light``."""
         call = f"fcos{sfx}(nx, ny, nz, {light}, vx, vy, vz, {{}})"
+        if affine is not None:  # f(v) = f(0) + v·(f(1) − f(0)), v the affine parameter of each channel
+            return [f"{f}z = {call.format(at(f'ZERO{sfx}'))}", f"{f}d = {call.format(at(f'ONE{sfx}'))} - {f}z",
+                    *(f"{f}{c} = {f}z + p{c}_{affine} * {f}d" for c in range(3))]
         return [f"{f}0 = {call.format(p0)}",
                 f"{f}1 = {f}0" if p1 == p0 else f"{f}1 = {call.format(p1)}",
                 f"{f}2 = {f}0" if p2 == p0 else (f"{f}2 = {f}1" if p2 == p1 else f"{f}2 = {call.format(p2)}")]
@@ -466,7 +499,8 @@ def eval_name(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
             + ("_soa" if soa else ""))
 
 
-def _module_source(family_name: str, options: dict, n_params: int, grey: tuple[bool, ...]) -> str:
+def _module_source(family_name: str, options: dict, n_params: int, grey: tuple[bool, ...],
+                   affine: int | None = None) -> str:
     """Python source of the kernel module for one formula: float64 kernels (``shade``, ``eval_fcos``)
     on the registry's formula, float32 kernels (``shade_f32``, ``eval_fcos_f32``) on its float32
     variant (:func:`shadelab.kernels._f32.float32_variant`)."""
@@ -507,7 +541,8 @@ U3 = np.uint64(3)
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm})
 _JIT_f32 = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm32})
 """
-    return head + _kernel_source("", "f64", n_params, grey) + _kernel_source("_f32", "f32", n_params, grey)
+    return (head + _kernel_source("", "f64", n_params, grey, affine)
+            + _kernel_source("_f32", "f32", n_params, grey, affine))
 
 
 def _offsets() -> str:
@@ -646,7 +681,7 @@ def kernel_module(family, options: dict, grey: tuple[bool, ...]):
         mod = _modules.get(name)
         if mod is not None:
             return mod
-        source = _module_source(family.name, dict(options), len(family.params), grey)
+        source = _module_source(family.name, dict(options), len(family.params), grey, affine_channel(family, grey))
         directory = _usable_dir()
         path = directory / f"{name}.py"
         try:

@@ -47,6 +47,9 @@ class Param:
     #: unless it is named in their ``free`` list. He's λ is also redundant with a common scale of
     #: σ0 and τ (the model depends on σ0/λ and τ/λ only), so fitting it too is degenerate.
     fitted: bool = True
+    #: False for a coefficient the formula does not read (the paper's ambient ka: the integral
+    #: formula's Ia·ka term lies outside fcos); the kernels then read it from channel 0 alone
+    in_formula: bool = True
 
     def coerce(self, value, model: str) -> np.ndarray:
         """Validate a user value and return it per channel, shape (3,).
@@ -122,6 +125,21 @@ class ModelFamily:
     #: returns ``(kind, alpha_x, alpha_y, spec_weight)`` with kind "ggx" or "beckmann" (lobe about N,
     #: values per channel arrays) or None; see :mod:`shadelab.analysis.validation`
     sampler: Callable[[dict, dict], tuple | None] | None = None
+    #: parameters the formula is affine in, each with the others fixed, for every option and value:
+    #: ``fcos(p) = fcos(p|k=0) + p_k·(fcos(p|k=1) − fcos(p|k=0))`` (tested over the registry). Where such a
+    #: parameter is the only one that differs between the colour channels (a coloured kd, a grey lobe),
+    #: the kernels evaluate the formula twice a light instead of three times (one formula copy less to
+    #: compile and to run) and form the three channels from the two
+    affine: tuple[str, ...] = ()
+    #: ``unread(options)``: the parameters the formula does not read with these options (a Fresnel form's
+    #: parameters under another form); the kernels read those from channel 0 alone. None: it reads all
+    #: (but those with ``Param.in_formula`` False). Tested over the registry.
+    unread: Callable[[dict], tuple[str, ...]] | None = None
+
+    def unread_params(self, options: dict) -> set[str]:
+        """The parameters the formula with ``options`` does not read (``unread`` and ``Param.in_formula``)."""
+        names = set(self.unread(options)) if self.unread is not None else set()
+        return {p.name for p in self.params if not p.in_formula or p.name in names}
 
     @functools.cached_property
     def _formulas(self) -> dict:

@@ -40,7 +40,7 @@ from shadelab.terms.power import SPEC_POWERS
 
 # --- parameters ------------------------------------------------------------------------------------
 
-KA = Param("ka", 0.1, 0.0, 1.0, "ambient reflection coefficient (Ia·ka)", color=True)
+KA = Param("ka", 0.1, 0.0, 1.0, "ambient reflection coefficient (Ia·ka)", color=True, in_formula=False)
 KD = Param("kd", 0.6, 0.0, 1.0, "diffuse reflection coefficient", color=True)
 KS = Param("ks", 0.4, 0.0, 1.0, "specular reflection coefficient", color=True)
 N_RV = Param("n", 100.0, 1.0, 1e6, "Phong exponent of R·V (1 = broad, 1000 = mirror-like)", scale="log",
@@ -148,6 +148,7 @@ register(
         name="lambert",
         build=lambda: _build_lambert(False),
         params=LAMBERT_PARAMS,
+        affine=("kd",),
         summary="paper (1): Id = Il·kd·(N·L), intensity form",
         citation=f"Lambert 1760, Photometria; {_PAPER}, formula (1)",
         doc="f = kd (so that Il·f·cosθ = Il·kd·max(N·L, 0)). Not normalised: reflects π·kd.",
@@ -161,6 +162,7 @@ register(
         name="phong",
         build=lambda power, specular_gate: _build_phong(False, power, specular_gate),
         params=PHONG_PARAMS,
+        affine=("kd",),
         options=(POWER, GATE),
         summary="paper (2)/(4): kd·max(N·L,0) + ks·(R·V)^n, intensity form",
         citation=f"Phong 1975, 'Illumination for computer generated pictures', CACM 18(6); {_PAPER} (2), (4)",
@@ -178,6 +180,7 @@ register(
         name="blinn",
         build=lambda power, specular_gate: _build_blinn(None, power, specular_gate),
         params=BLINN_PARAMS,
+        affine=("kd",),
         options=(POWER, GATE),
         summary="paper (3)/(5): kd·max(N·L,0) + ks·(N·H)^n, intensity form",
         citation=f"Blinn 1977, 'Models of light reflection for computer synthesized pictures', "
@@ -196,6 +199,7 @@ register(
         name="lambert_normalized",
         build=lambda: _build_lambert(True),
         params=LAMBERT_PARAMS,
+        affine=("kd",),
         category="classic",
         summary="energy-normalised Lambert: f = kd/π",
         citation="Lambert 1760, Photometria",
@@ -209,6 +213,7 @@ register(
         name="phong_normalized",
         build=lambda power, specular_gate: _build_phong(True, power, specular_gate),
         params=PHONG_PARAMS,
+        affine=("kd",),
         options=(POWER, GATE),
         summary="normalised Phong: kd/π + ks·(n+2)/(2π)·(R·V)^n",
         citation="Lewis 1994, 'Making shaders more physically plausible', CGF 13(2); "
@@ -225,6 +230,7 @@ register(
         name="blinn_normalized",
         build=lambda power, specular_gate, normalization: _build_blinn(normalization, power, specular_gate),
         params=BLINN_PARAMS,
+        affine=("kd",),
         options=(POWER, GATE, BLINN_NORM),
         summary="normalised Blinn–Phong: kd/π + ks·C(n)·(N·H)^n",
         citation="Giesen 2009, 'Derivation of Phong and Blinn-Phong BRDF normalization factors'; "

@@ -95,6 +95,7 @@ register(
         name="minnaert",
         build=_build_minnaert,
         params=_MINNAERT_PARAMS,
+        affine=("kd",),
         category="diffuse",
         summary="Minnaert 1941: kd (k+1)/(2π) (cosθi cosθo)^(k−1)",
         citation="M. Minnaert, 'The reciprocity principle in lunar photometry', Astrophysical Journal 93, 1941",

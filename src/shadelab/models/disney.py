@@ -113,6 +113,7 @@ register(
         name="disney",
         build=_build_disney,
         params=_PARAMS,
+        affine=("kd",),
         category="physical",
         summary="Disney principled BRDF (Burley 2012): Burley diffuse, subsurface, sheen, GGX, clear coat",
         citation="B. Burley, 'Physically based shading at Disney', SIGGRAPH 2012 course: Practical physically "

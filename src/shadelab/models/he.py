@@ -101,6 +101,7 @@ register(
         name="he",
         build=build_he,
         params=PARAMS,
+        affine=("kd",),
         category="physical",
         summary="He et al. 1991: physical-optics directional-diffuse lobe (τ, σ0, η, λ)",
         citation="X. D. He, K. E. Torrance, F. X. Sillion, D. P. Greenberg, 'A comprehensive physical model for "

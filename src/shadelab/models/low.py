@@ -64,6 +64,7 @@ register(
         name="low_smooth",
         build=lambda: _smooth_fcos,
         params=PARAMS,
+        affine=("kd",),
         category="empirical",
         summary="Löw et al. 2012 smooth surface: A (1 + B‖ip − op‖²)^(−C) F(θd)",
         citation="J. Löw, J. Kronander, A. Ynnerman, J. Unger, 'BRDF models for accurate and efficient rendering "
@@ -115,6 +116,7 @@ register(
         name="low_microfacet",
         build=build_low_microfacet,
         params=PARAMS,
+        affine=("kd",),
         options=(Option("normalization", ("low2012_fits", "paper", "walter2007"), "low2012_fits",
                         "low2012_fits: A·S·G·F/(π cosθi cosθo), the form of the published MERL fits; paper: "
                         "A·S·G·F/(cosθi cosθo) (eq. 15); walter2007: A·D·G·F/(4 cosθi cosθo) with the normalised "

@@ -188,6 +188,19 @@ def _builder(dist, params, **fixed):
     return build
 
 
+#: the Fresnel parameters each ``fresnel`` option reads
+_FRESNEL_READS = {"none": (), "schlick": ("f0", "f90"), "dielectric": ("ior",), "conductor": ("eta", "k")}
+
+
+def _unread(options: dict) -> tuple[str, ...]:
+    """The parameters a microfacet formula does not read with ``options`` (``ModelFamily.unread``): the
+    other Fresnel forms' parameters, and the isotropic or the anisotropic roughness."""
+    fresnel = _FRESNEL_READS[options.get("fresnel", "none")]
+    out = [name for names in _FRESNEL_READS.values() for name in names if name not in fresnel]
+    out += ["alpha"] if options.get("anisotropy") == "anisotropic" else ["alpha_x", "alpha_y"]
+    return tuple(out)
+
+
 def _sampler(kind, rough):
     """Importance-sampling hint: the lobe ``kind`` with the roughness parameters named in ``rough``."""
 
@@ -286,6 +299,8 @@ register(
         build=_builder("torrance_sparrow", _TS_PARAMS, masking="v_groove", g1="exact", anisotropy="isotropic",
                        normalization="walter2007"),
         params=_TS_PARAMS,
+        affine=("kd",),
+        unread=_unread,
         options=(_fresnel_option("dielectric"),),
         category="physical",
         summary="Torrance–Sparrow 1967: Gaussian facet angles, V-groove masking, Fresnel, + Lambert",
@@ -303,6 +318,8 @@ register(
         name="cook_torrance",
         build=_builder("beckmann", _CT_PARAMS, masking="v_groove", g1="exact", anisotropy="isotropic"),
         params=_CT_PARAMS,
+        affine=("kd",),
+        unread=_unread,
         options=(_fresnel_option("schlick"), NORMALIZATION),
         category="physical",
         summary="Cook–Torrance 1982: Beckmann D, V-groove G, Fresnel, + Lambert",
@@ -335,6 +352,8 @@ register(
         name="ggx",
         build=_builder("ggx", _GGX_PARAMS, g1="exact", normalization="walter2007"),
         params=_GGX_PARAMS,
+        affine=("kd",),
+        unread=_unread,
         options=(_fresnel_option("none"), _GGX_MASKING, ANISO),
         category="physical",
         summary="Walter et al. 2007 microfacet BRDF, GGX/Trowbridge–Reitz D, Smith G",
@@ -354,6 +373,8 @@ register(
         name="beckmann",
         build=_builder("beckmann", _GGX_PARAMS, normalization="walter2007"),
         params=_GGX_PARAMS,
+        affine=("kd",),
+        unread=_unread,
         options=(_fresnel_option("none"), _BECKMANN_MASKING, _G1, ANISO),
         category="physical",
         summary="Walter et al. 2007 microfacet BRDF, Beckmann D, Smith G (exact or rational Λ)",

@@ -56,6 +56,7 @@ register(
         name="sgd",
         build=lambda: _sgd_fcos,
         params=PARAMS,
+        affine=("kd",),
         category="physical",
         summary="Bagher et al. 2012 shifted-gamma microfacet distribution with fitted shadowing and Fresnel",
         citation="M. M. Bagher, C. Soler, N. Holzschuch, 'Accurate fitting of measured reflectances using a "
