@@ -21,7 +21,7 @@ import shadelab
 from shadelab.errors import ShadelabError
 from shadelab.illumination.lights import light_arrays
 from shadelab.illumination.shading import shade, shade_numpy
-from shadelab.kernels import TILE, eval_f, eval_fcos, kernels_for, shade_points
+from shadelab.kernels import TILE, TILE_F32, eval_f, eval_fcos, kernels_for, shade_points
 from shadelab.kernels._f32 import float32_variant
 from shadelab.models.registry import REGISTRY, get_model
 from shadelab.terms.power import SPEC_POWERS
@@ -43,7 +43,7 @@ def _coloured(name: str):
 @pytest.fixture(scope="module")
 def scene():
     rng = np.random.default_rng(7)
-    n = 2 * TILE + 37  # several tiles and a partial one
+    n = 2 * max(TILE, TILE_F32) + 37  # several tiles of either precision and a partial one
     P = rng.normal(size=(n, 3))
     N = rng.normal(size=(n, 3))  # not unit length: normalised by both paths
     lights = [
@@ -600,3 +600,15 @@ def test_a_coloured_kd_beside_grey_lobes_takes_two_evaluations_and_equals_the_re
     if name in ("blinn", "ggx"):
         got = eval_fcos(m, Nn.astype(np.float32), L.astype(np.float32), V.astype(np.float32), dtype=np.float32)
         assert _rel(got, m.fcos(Nn, L, V)) <= 1e-4
+
+
+def test_the_tile_size_follows_the_l1_data_cache():
+    """20 tile buffers in at most 85 % of the L1 data cache, 128 points at least; float32 tiles hold twice
+    the points of float64 ones (the kernels' values at every tile size: the scene fixture spans several
+    tiles and a partial one of either precision)."""
+    from shadelab.kernels._codegen import tile_points
+
+    assert (tile_points(4, 48 * 1024), tile_points(8, 48 * 1024)) == (512, 256)
+    assert (tile_points(4, 32 * 1024), tile_points(8, 32 * 1024)) == (256, 128)
+    assert tile_points(8, 1024) == 128  # never below 128 points
+    assert TILE in (128, 256, 512, 1024, 2048, 4096) and TILE_F32 >= TILE

@@ -57,13 +57,13 @@ import numba
 import numpy as np
 
 from shadelab import mathops
-from shadelab.kernels._codegen import FASTMATH, TILE, _module_name, cache_dir, eval_name, kernel_module
+from shadelab.kernels._codegen import FASTMATH, TILE, TILE_F32, _module_name, cache_dir, eval_name, kernel_module
 
 # formulas and primitives become callable from Numba (and the vector pow symbols are bound) before
 # any kernel loads; until this module is imported, shadelab runs without Numba
 mathops.jit_ready()
 
-__all__ = ["FASTMATH", "TILE", "Compiling", "cache_dir", "eval_f", "eval_fcos", "kernels_for", "precompile",
+__all__ = ["FASTMATH", "TILE", "TILE_F32", "Compiling", "cache_dir", "eval_f", "eval_fcos", "kernels_for", "precompile",
            "precompile_start", "shade_points", "threads"]
 
 
@@ -308,7 +308,8 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
         out = np.empty((n, 3), dtype=dt)
     elif out.shape != (n, 3) or out.dtype != dt or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous ({n}, 3) array of {np.dtype(dt)}")
-    ntiles = (n + TILE - 1) // TILE
+    tile = TILE_F32 if dt is np.float32 else TILE
+    ntiles = (n + tile - 1) // tile
     # flat (3n,) views: unit-stride addressing that LLVM can analyse (2-D indexing hides it)
     mod = kernels_for(model)
     kern = _shade_kernel(mod, dt, m)

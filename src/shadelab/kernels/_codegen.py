@@ -57,6 +57,7 @@ import hashlib
 import importlib.util
 import inspect
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -67,14 +68,48 @@ from pathlib import Path
 
 import shadelab
 
-#: Points per tile: the SoA tile buffers (20 blocks of float64) stay in L1 (128 · 20 · 8 B = 20 KiB).
-TILE = 128
-
 #: the tile buffers, one block of TILE each: point, unit normal, unit view direction, RGB sums, and for
 #: each of the two lights shaded together the unit light direction and the weight (attenuation ×
 #: visibility)
 BUFFERS = ("px", "py", "pz", "nx", "ny", "nz", "vx", "vy", "vz", "r", "g", "b",
            "ax", "ay", "az", "aw", "bx", "by", "bz", "bw")
+
+
+def _l1d_bytes() -> int:
+    """This CPU's L1 data cache in bytes (Linux: ``/sys/devices/system/cpu/cpu0/cache``), 32 KiB where the
+    system does not say."""
+    for index in sorted(Path("/sys/devices/system/cpu/cpu0/cache").glob("index*")):
+        try:
+            level = (index / "level").read_text().strip()
+            kind = (index / "type").read_text().strip()
+            size = (index / "size").read_text().strip().upper()
+        except OSError:
+            continue
+        if level == "1" and kind in ("Data", "Unified"):
+            scale = {"K": 1024, "M": 1024 * 1024}.get(size[-1:], 1)
+            digits = size.rstrip("KM")
+            if digits.isdigit():
+                return int(digits) * scale
+    return 32 * 1024
+
+
+def tile_points(itemsize: int, l1: int | None = None) -> int:
+    """Points per tile for ``itemsize``-byte floats: the largest power of two from 128 whose 20 SoA
+    buffers fill at most 85 % of the L1 data cache (``l1`` bytes, default this CPU's). 48 KiB (Zen 5):
+    float32 512, float64 256; 32 KiB: 256 and 128. Measured 2026-12-21 on Zen 5, float32 1080p: Lyon
+    γ = 16 0.76× C at 128 points, 0.87× at 256, 0.94× at 512, 0.68× at 1024 (beyond L1); float64
+    exact pow 50 ms at 128 and 256, 57 ms at 512: the loops' fixed cost per tile (set-up, remainder)
+    against the buffers' place in L1."""
+    budget = 0.85 * (l1 or _l1d_bytes())
+    t = 128
+    while t < 4096 and len(BUFFERS) * itemsize * 2 * t <= budget:
+        t *= 2
+    return t
+
+
+#: Points per tile of the float64 kernels, and of the float32 ones (:func:`tile_points`)
+TILE = tile_points(8)
+TILE_F32 = tile_points(4)
 
 #: Fast-math flags of the kernels (LLVM instruction flags). Deliberately a subset:
 #:  - ``contract`` (fuse a·b + c into an FMA) and ``afn`` (approximate math functions allowed)
@@ -459,6 +494,13 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
 {single_pass}
 """
     evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
+
+    def shade_kernel(name: str, doc: str, lights: str, _make=shade_kernel) -> str:
+        # the float32 kernels' tile size and buffer offsets are their own (TILE_f32, O_PX_f32 …):
+        # float32 tiles hold twice the points in the same bytes
+        text = _make(name, doc, lights)
+        return re.sub(r"\b(TILE|O_[A-Z]+)\b", rf"\1{sfx}", text) if sfx else text
+
     if ft == "f64":
         # float64, the accurate path, compiled for every model a report or a fit uses: one light per
         # pass, where two compile 35–80 % slower (the formula inlined twice as often) for a few per cent
@@ -512,7 +554,7 @@ from numba import njit
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
-from shadelab.kernels._tiles import light_tile
+from shadelab.kernels._tiles import light_tile_with
 from shadelab.mathops import TINY, select
 from shadelab.models.registry import get_family
 
@@ -524,7 +566,9 @@ fcos = njit(inline="always")(_formula)
 fcos_f32 = njit(inline="always")(float32_variant(_formula))
 normalize3_f32 = float32_variant(normalize3)
 dot3_f32 = float32_variant(dot3)
-light_tile_f32 = float32_variant(light_tile)
+# the light pass for this module's tile sizes (float32 tiles hold twice the points)
+light_tile = light_tile_with({TILE})
+light_tile_f32 = float32_variant(light_tile_with({TILE_F32}))
 f64 = np.float64
 f32 = np.float32
 TINY_f32 = np.float32(TINY)
@@ -533,7 +577,9 @@ ZERO_f32 = np.float32(0.0)
 ONE = 1.0
 ONE_f32 = np.float32(1.0)
 TILE = {TILE}
-{_offsets()}
+TILE_f32 = {TILE_F32}
+{_offsets(TILE)}
+{_offsets(TILE_F32, "_f32")}
 # unsigned flat indices: Numba adds no negative-index wraparound, so LLVM sees affine addresses
 U1 = np.uint64(1)
 U2 = np.uint64(2)
@@ -545,15 +591,16 @@ _JIT_f32 = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm32})
             + _kernel_source("_f32", "f32", n_params, grey, affine))
 
 
-def _offsets() -> str:
-    """Module constants ``O_PX = 0``, ``O_PY = TILE`` … : where each tile buffer starts in ``buf``."""
-    return "\n".join(f"O_{b.upper()} = {k * TILE}" for k, b in enumerate(BUFFERS))
+def _offsets(tile: int, sfx: str = "") -> str:
+    """Module constants ``O_PX = 0``, ``O_PY = TILE`` … (``sfx``: of the float32 kernels): where each tile
+    buffer starts in ``buf``."""
+    return "\n".join(f"O_{b.upper()}{sfx} = {k * tile}" for k, b in enumerate(BUFFERS))
 
 
 def _module_name(family, options: dict, grey: tuple[bool, ...]) -> str:
     h = hashlib.sha256()
     for part in (family.name, repr(sorted(options.items())), repr(grey), repr(sorted(FASTMATH)),
-                 repr(sorted(FASTMATH_F32)), str(TILE),
+                 repr(sorted(FASTMATH_F32)), str((TILE, TILE_F32)),
                  _package_digest(), _family_digest(family, family.formula(options)), sys.version):
         h.update(part.encode())
         h.update(b"\0")
