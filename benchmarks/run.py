@@ -598,16 +598,21 @@ NOTES = """
   The error of float32 against float64 is stated next to each table (the exponent amplifies it: at
   n = 1000 a relative input error ε becomes ≈ 1000 ε in x**n, for C too). The `f64` rows are the same
   kernels in float64 (4 lanes): the arithmetic the float32 path did before it had float32 variants.
-- **The shading kernel.** Per tile of 128 points (one L1 buffer, structure of arrays), each light's
+- **The shading kernel.** Per tile of points (one L1 buffer, structure of arrays), each light's
   unit direction and weight are formed first (`kernels/_tiles.py`, one loop per light kind), then the
   formula's loop runs over the tile, two lights per pass (the point's loads, the parameters and the sums
   shared; the two evaluations overlap), as GCC does to the C reference by unrolling its light loop by
   two. Until 2026-12-19 the light-kind test sat inside the formula's loop (LLVM made it masked loads and
   selects) and one light was shaded per pass: Lyon γ = 16 was 0.85× C and the recommended form 0.70–0.76×
-  then. The speed-of-light row (no specular power) stays below C (0.63× then, about the same now): the
-  kernel's integral formula weighs each light by attenuation × visibility, normalises N and keeps
-  NaN-propagating guards, which the C reference, specialised to unshadowed point lights and unit normals,
-  does not have; with a specular power to compute, that fixed work is a small part.
+  then. The tile holds as many points as its 20 buffers fit in 85 % of the L1 data cache
+  (`kernels._codegen.tile_points`): on Zen 5 (48 KiB, AVX-512) 512 float32 points and 256 float64; with
+  the 128 points of before, the float32 loops' fixed cost per tile (set-up, remainder) weighed more at 16
+  lanes: Lyon γ = 16 was 0.74–0.76× C there and the recommended form 0.86–0.88× (2026-12-21; 0.98× and
+  1.11× on the 2026-12-19 machine, AVX2). The speed-of-light row (no specular power) stays below C
+  (0.63–0.67× on AVX2, 0.41× on Zen 5 with 128 points, 0.50× with 512): the kernel's integral formula
+  weighs each light by attenuation × visibility, normalises N and keeps NaN-propagating guards, which the
+  C reference, specialised to unshadowed point lights and unit normals, does not have; with a specular
+  power to compute, that fixed work is a small part.
 - **Cheap forms and underflow.** The powpoly bases are clamped where their m-th power would leave
   float32's normal range (`underflow_start`, per material): the recommended form's t(1000)/t(1) was 2.2,
   then 1.47, from squarings through subnormal numbers; the emitted C code carries the same clamp.
