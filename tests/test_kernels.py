@@ -612,3 +612,21 @@ def test_the_tile_size_follows_the_l1_data_cache():
     assert (tile_points(4, 32 * 1024), tile_points(8, 32 * 1024)) == (256, 128)
     assert tile_points(8, 1024) == 128  # never below 128 points
     assert TILE in (128, 256, 512, 1024, 2048, 4096) and TILE_F32 >= TILE
+
+
+def test_eval_into_a_given_result_array():
+    """``out=``: the result is written into the array given (row-major or, for component arrays,
+    column-major), with the values of a new result; a wrong shape, dtype or layout is one ValueError."""
+    m = _coloured("ggx")
+    L, V = _pairs(500, 3)
+    N = np.array([0.0, 0.0, 1.0])
+    ref = eval_fcos(m, N, L, V)
+    buf = np.full((500, 3), np.nan)
+    assert eval_fcos(m, N, L, V, out=buf) is buf and np.array_equal(buf, ref)
+    Lf, Vf = np.asfortranarray(L), np.asfortranarray(V)
+    col = np.asfortranarray(np.full((500, 3), np.nan, np.float32))
+    got = eval_f(m, N, Lf, Vf, dtype=np.float32, out=col)
+    assert got is col and np.array_equal(col, eval_f(m, N, Lf, Vf, dtype=np.float32))
+    for bad in (np.empty((500, 3), np.float32), np.empty((499, 3)), np.empty((3, 500)).T):
+        with pytest.raises(ValueError, match="out must be"):
+            eval_fcos(m, N, L, V, out=bad)

@@ -120,8 +120,9 @@ def _grey(model) -> tuple[bool, ...]:
     """Per parameter: the same value on the three channels, or not read by the formula with the model's
     options (``ModelFamily.unread_params``): the kernels read it from channel 0."""
     unread = model.family.unread_params(dict(model.options))
-    return tuple(p.name in unread or bool(np.all(model.values[p.name] == model.values[p.name][0]))
-                 for p in model.family.params)
+    P = model.param_matrix()
+    same = (P == P[0]).all(axis=0) if P.size else ()
+    return tuple(p.name in unread or bool(g) for p, g in zip(model.family.params, same, strict=True))
 
 
 def kernels_for(model):
@@ -324,7 +325,7 @@ def _soa(a, shape) -> bool:
     return a.shape == shape and len(shape) == 2 and shape[0] > 1 and a.flags.f_contiguous
 
 
-def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool) -> np.ndarray:
+def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None) -> np.ndarray:
     dt = _dtype(dtype)
     N, L, V = (np.asarray(a) for a in (N, L, V))
     shape = np.broadcast_shapes(N.shape, L.shape, V.shape)
@@ -345,7 +346,12 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool) -> np.ndarray:
     else:
         Lk, Vk = (np.ascontiguousarray(np.broadcast_to(a, shape), dtype=dt).reshape(-1) for a in (L, V))
     n = Lk.shape[0] // 3
-    out = np.empty((3, n), dtype=dt).T if soa else np.empty((n, 3), dtype=dt)
+    if out is None:
+        out = np.empty((3, n), dtype=dt).T if soa else np.empty(shape, dtype=dt)
+    elif soa and not (out.shape == (n, 3) and out.dtype == dt and out.flags.f_contiguous):
+        raise ValueError(f"out must be a column-major ({n}, 3) array of {np.dtype(dt)} (the inputs are column-major)")
+    elif not soa and not (out.shape == shape and out.dtype == dt and out.flags.c_contiguous):
+        raise ValueError(f"out must be a C-contiguous {shape} array of {np.dtype(dt)}")
     flat = out.T.reshape(-1) if soa else out.reshape(-1)
     name = eval_name(n_uniform, bool(assume_unit), divide, soa) + ("_f32" if dt is np.float32 else "")
     kern = getattr(kernels_for(model), name)
@@ -355,10 +361,10 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool) -> np.ndarray:
         kern(Nk, Lk, Vk, params, flat, a * CHUNK, min(n, b * CHUNK))
 
     _run(chunk, (n + CHUNK - 1) // CHUNK)
-    return out if soa else out.reshape(shape)
+    return out
 
 
-def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False) -> np.ndarray:
+def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None) -> np.ndarray:
     """Compiled ``model.fcos(N, L, V)``: the cosine-weighted BRDF on direction arrays ``(..., 3)``.
 
     ``assume_unit=True``: the caller guarantees that L and V (and N, unless it is one broadcast
@@ -370,11 +376,14 @@ def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False) ->
     component arrays, as an SoA renderer keeps them) for L and V (and N, unless it is one normal) are
     read as they lie, without deinterleaving, and the result is column-major too; row-major input gives
     a row-major result. The values are the same.
+
+    ``out``: an array to write the result into and return (the layout above, ``dtype``), instead of a
+    new one each call (a new result's first touch of its pages costs ≈ 5 % of a 10⁶-pair evaluation).
     """
-    return _eval(model, N, L, V, dtype, False, assume_unit)
+    return _eval(model, N, L, V, dtype, False, assume_unit, out)
 
 
-def eval_f(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False) -> np.ndarray:
+def eval_f(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None) -> np.ndarray:
     """Compiled ``model.f(N, L, V)``: the BRDF (cosine excluded), 0 at and below the horizon
-    (``assume_unit`` as in :func:`eval_fcos`)."""
-    return _eval(model, N, L, V, dtype, True, assume_unit)
+    (``assume_unit`` and ``out`` as in :func:`eval_fcos`)."""
+    return _eval(model, N, L, V, dtype, True, assume_unit, out)

@@ -708,8 +708,9 @@ def _load(name: str, path: Path, source: str):
     return mod
 
 
-#: In-process cache: module name -> loaded module
-_modules: dict[str, object] = {}
+#: In-process cache: module name -> loaded module, and the key of a call (family, options, grey mask) ->
+#: the same module
+_modules: dict = {}
 
 
 def kernel_module(family, options: dict, grey: tuple[bool, ...]):
@@ -720,9 +721,16 @@ def kernel_module(family, options: dict, grey: tuple[bool, ...]):
     damaged cache of machine code is compiled again; a cache directory that cannot be used gives
     a warning and a private directory for the process.
     """
+    # the key of this call first (the module's name is a digest of sources, options and mask: tens of µs)
+    key = (id(family), family.name, tuple(sorted(options.items())), grey)
+    mod = _modules.get(key)
+    if mod is not None and mod.__shadelab_family__ is family:
+        return mod
     name = _module_name(family, options, grey)
     mod = _modules.get(name)
     if mod is not None:
+        mod.__shadelab_family__ = family
+        _modules[key] = mod
         return mod
     with _lock:
         mod = _modules.get(name)
@@ -744,5 +752,7 @@ def kernel_module(family, options: dict, grey: tuple[bool, ...]):
                 path = _private_dir(directory, e) / f"{name}.py"
                 _write_atomic(path, source)
         mod = _load(name, path, source)
+        mod.__shadelab_family__ = family
         _modules[name] = mod
+        _modules[key] = mod
         return mod
