@@ -129,7 +129,8 @@ class ModelFamily:
     #: ``fcos(p) = fcos(p|k=0) + p_k·(fcos(p|k=1) − fcos(p|k=0))`` (tested over the registry). Where such a
     #: parameter is the only one that differs between the colour channels (a coloured kd, a grey lobe),
     #: the kernels evaluate the formula twice a light instead of three times (one formula copy less to
-    #: compile and to run) and form the three channels from the two
+    #: compile; LLVM had already merged the copies' shared arithmetic at run time) and form the three
+    #: channels from the two
     affine: tuple[str, ...] = ()
     #: ``unread(options)``: the parameters the formula does not read with these options (a Fresnel form's
     #: parameters under another form); the kernels read those from channel 0 alone. None: it reads all
