@@ -207,3 +207,47 @@ def test_formulas_defined_outside_shadelab_are_digested_and_float32():
         consts = float32_variant(fn).__code__.co_consts
         assert any(isinstance(c, np.float32) for c in consts) and not any(type(c) is float for c in consts)
     assert digests[0] != digests[1]  # the only difference is a constant of the outside formula
+
+
+# --- the shade frame and the light passes ------------------------------------------------------------
+
+# one process: Lambert shaded by the compiled frame and its light pass (float64, and float32 with two
+# lights, the second at intensity 0) against kd·max(N·L, 0) written here (L towards a point light)
+_SHADE_PROBE = textwrap.dedent(
+    """
+    import warnings
+    import numpy as np, shadelab
+    from shadelab.kernels import shade_points
+    warnings.simplefilter("always")
+    m = shadelab.get_model("lambert", kd=0.6)
+    rng = np.random.default_rng(1)
+    P = rng.normal(size=(300, 3))
+    N = rng.normal(size=(300, 3))
+    n = N / np.linalg.norm(N, axis=-1, keepdims=True)
+    lights = (np.array([1, 1]), np.array([[0.0, 0.0, 50.0], [0.0, 0.0, 50.0]]), np.array([[1.0] * 3, [0.0] * 3]))
+    L = np.array([0.0, 0.0, 50.0]) - P
+    L /= np.linalg.norm(L, axis=-1, keepdims=True)
+    ref = 0.6 * np.maximum(np.sum(n * L, axis=-1), 0.0)[:, None] * np.ones(3)
+    err64 = np.abs(shade_points(m, P, N, eye=(0, 0, 9), lights=lights) - ref).max()
+    err32 = np.abs(shade_points(m, P, N, eye=(0, 0, 9), lights=lights, dtype=np.float32) - ref).max()
+    print("RESULT", err64, err32, 0, 0)
+    """
+)
+
+
+def test_damaged_frame_and_light_pass_machine_code_recompiles(tmp_path):
+    """The shade frame (shared by every model) and a model's light pass (a C callback) are cached like the
+    other kernels: damaged machine code of either is a warning and a fresh compilation, never a crash."""
+    def run():
+        return subprocess.run([sys.executable, "-c", _SHADE_PROBE], env=_env(tmp_path), capture_output=True, text=True,
+                              timeout=300)
+
+    _result(run())
+    damaged = [f for f in tmp_path.rglob("*.nbc") if f.name.startswith(("shadelab_frame_", "shadelab_kernel_lambert_"))]
+    assert {f.name.split(".")[1].split("-")[0] for f in damaged} >= {"shade", "shade_f32", "pass1", "pass2_f32"}
+    for f in damaged:
+        f.write_bytes(b"\x80\x04garbage")
+    proc = run()
+    _result(proc)
+    assert "damaged cached machine code" in proc.stderr
+    assert "shadelab_frame_" in proc.stderr and "pass1" in proc.stderr

@@ -76,8 +76,8 @@ def test_shade_kernel_equals_numpy_float64(name, scene):
 @pytest.mark.parametrize("light", [0, 1, 2], ids=["point", "directional", "point-falloff"])
 @pytest.mark.parametrize("name", ["blinn", "ggx"])
 def test_one_light_and_paired_kernels_equal_numpy(name, light, scene):
-    """float32 has two shade kernels: ``shade1_f32`` (one light per pass over a tile, for one light) and
-    ``shade_f32`` (two per pass, an odd last light beside itself at intensity 0); float64 shades one
+    """float32 has two light passes: ``pass1_f32`` (one light per pass over a tile, for one light) and
+    ``pass2_f32`` (two per pass, an odd last light beside itself at intensity 0); float64 shades one
     light per pass. Each against the NumPy reference, with shadows, for each kind of light; and the
     same light twice, the second at intensity 0, gives the one-light image."""
     m = _coloured(name)
@@ -90,12 +90,16 @@ def test_one_light_and_paired_kernels_equal_numpy(name, light, scene):
     la = light_arrays(lights)
     two = (np.concatenate([la[0], la[0]]), np.concatenate([la[1], la[1]]), np.concatenate([la[2], 0 * la[2]]))
     kw = dict(eye=scene["eye"], ambient_term=(0.3, 0.2, 0.1))
-    for dtype, tol in ((np.float64, 1e-15), (np.float32, 1e-6)):
+    # float32: the one- and two-light passes are compiled apart, so LLVM may round a few operations
+    # differently in each (measured: GGX 2.5e-6 apart, each within 3.4e-6 of float64)
+    f64 = shade_points(m, scene["P"], scene["N"], lights=la, visibility=vis, **kw)
+    for dtype, tol in ((np.float64, 1e-15), (np.float32, 1e-5)):
         single = shade_points(m, scene["P"], scene["N"], lights=la, visibility=vis, dtype=dtype, **kw)
         paired = shade_points(m, scene["P"], scene["N"], lights=two, visibility=np.repeat(vis, 2, axis=1),
                               dtype=dtype, **kw)
         assert single.dtype == paired.dtype == dtype
         assert _rel(paired, single) <= tol
+        assert max(_rel(single, f64), _rel(paired, f64)) <= tol
     ref32 = shade_numpy(*args, ambient=0.3, visibility=vis)
     assert _rel(shade(*args, ambient=0.3, visibility=vis, backend="kernel", dtype=np.float32), ref32) <= 1e-4
 
@@ -484,9 +488,9 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     a = shadelab.get_model("lambert", kd=(0.2, 0.4, 0.6))
     b = shadelab.get_model("lambert_normalized", kd=0.5)
     same_kernel = shadelab.get_model("lambert", kd=(0.3, 0.1, 0.6))  # same options and grey mask as a
-    assert not _is_compiled(a, "shade") and not _is_compiled(b, "shade")
+    assert not _is_compiled(a, "pass1") and not _is_compiled(b, "pass1")
     assert precompile([a, b, same_kernel], lights=3, workers=2) == 2
-    assert _is_compiled(a, "shade") and _is_compiled(b, "shade")
+    assert _is_compiled(a, "pass1") and _is_compiled(b, "pass1")
     assert precompile([a, b], lights=3) == 0  # nothing left to compile
     # what the workers compiled is what shade() uses: the same signature, no second compilation
     rng = np.random.default_rng(1)
@@ -494,12 +498,14 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     lights = [shadelab.PointLight((0, 1, 2)), shadelab.PointLight((1, 1, 2)), shadelab.DirectionalLight((0, 0, 1))]
     shadelab.shade(a, P, N, eye=(0, 0, 3), lights=lights, backend="kernel")
     caches = sorted(p.name for p in (tmp_path / "__pycache__").glob("*.nbc"))
-    assert len(caches) == 2, caches
+    # a's and b's light passes, and one shade frame that both use
+    assert sum(c.startswith("shadelab_kernel_") for c in caches) == 2, caches
+    assert sum(c.startswith("shadelab_frame_") for c in caches) == 1, caches
     assert precompile([a], lights=1) == 0  # float64 shades any number of lights with one kernel
     # float32: one light has a kernel of its own (two per pass would shade it twice)
-    assert not _is_compiled(a, "shade1_f32") and not _is_compiled(a, "shade_f32")
-    assert precompile([a], np.float32, lights=1) == 1 and _is_compiled(a, "shade1_f32")
-    assert not _is_compiled(a, "shade_f32")
+    assert not _is_compiled(a, "pass1_f32") and not _is_compiled(a, "pass2_f32")
+    assert precompile([a], np.float32, lights=1) == 1 and _is_compiled(a, "pass1_f32")
+    assert not _is_compiled(a, "pass2_f32")
 
 
 def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp_path, monkeypatch):
@@ -515,7 +521,7 @@ def test_precompile_without_worker_processes_leaves_the_kernels_to_first_use(tmp
     monkeypatch.setattr(subprocess, "Popen", no_process)
     models = [shadelab.get_model("lambert", kd=0.3), shadelab.get_model("lambert_normalized", kd=(0.1, 0.2, 0.3))]
     assert precompile(models, workers=2) == 2  # no error: the report goes on
-    assert not any(_is_compiled(m, "shade") for m in models)
+    assert not any(_is_compiled(m, "pass1") for m in models)
 
 
 def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them(tmp_path, monkeypatch):
@@ -530,7 +536,7 @@ def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them
     assert all(p.poll() is not None for p in started._procs)
     assert started.wait() == 2  # nothing left to wait for; the kernels compile on first use
     again = precompile_start(models, lights=2, workers=2)
-    assert again.wait() == 2 and all(_is_compiled(m, "shade") for m in models)
+    assert again.wait() == 2 and all(_is_compiled(m, "pass1") for m in models)
     assert precompile_start(models, lights=2).wait() == 0
 
 
@@ -630,3 +636,21 @@ def test_eval_into_a_given_result_array():
     for bad in (np.empty((500, 3), np.float32), np.empty((499, 3)), np.empty((3, 500)).T):
         with pytest.raises(ValueError, match="out must be"):
             eval_fcos(m, N, L, V, out=bad)
+
+
+def test_one_shade_frame_serves_every_model(tmp_path, monkeypatch, scene):
+    """The shade loops are compiled once per precision (``kernels._codegen.frame_module``) and call each
+    model's formula loop as a C callback (``light_pass``): after shading with three models the frame has
+    one compiled signature per precision, and each result equals the NumPy reference."""
+    from shadelab.kernels._codegen import frame_module
+
+    _cold_cache(tmp_path, monkeypatch)
+    for name in ("lambert", "blinn", "ggx"):
+        m = _coloured(name)
+        args = (m, scene["P"], scene["N"], scene["eye"], scene["lights"])
+        ref = shade_numpy(*args, ambient=0.3, visibility=scene["vis"])
+        assert _rel(shade(*args, ambient=0.3, visibility=scene["vis"], backend="kernel"), ref) <= 1e-12
+        got32 = shade(*args, ambient=0.3, visibility=scene["vis"], backend="kernel", dtype=np.float32)
+        assert got32.dtype == np.float32 and _rel(got32, ref) <= 1e-4
+    frames = frame_module()
+    assert len(frames.shade.signatures) == 1 and len(frames.shade_f32.signatures) == 1

@@ -57,7 +57,17 @@ import numba
 import numpy as np
 
 from shadelab import mathops
-from shadelab.kernels._codegen import FASTMATH, TILE, TILE_F32, _module_name, cache_dir, eval_name, kernel_module
+from shadelab.kernels._codegen import (
+    FASTMATH,
+    TILE,
+    TILE_F32,
+    _module_name,
+    cache_dir,
+    eval_name,
+    frame_module,
+    kernel_module,
+    light_pass,
+)
 
 # formulas and primitives become callable from Numba (and the vector pow symbols are bound) before
 # any kernel loads; until this module is imported, shadelab runs without Numba
@@ -152,18 +162,28 @@ def _is_compiled(model, entry: str, entries: set | None = None) -> bool:
 
 
 def _compile_shade(spec) -> None:
-    """Build the model of ``spec`` (name, options, params, dtype, number of lights) from plain data and
-    shade three points with it: compiles the ``shade`` kernel that many lights use into the disk cache
-    (the worker of :func:`precompile`)."""
+    """Build the model of ``spec`` (name, options, params, dtype, number of lights, whole) from plain data
+    and compile its light pass for that many lights into the disk cache; with ``whole``, shade three
+    points with it, which compiles the shade frame too (the worker of :func:`precompile`)."""
     import shadelab
 
-    name, options, params, dtype, nlights = spec
+    name, options, params, dtype, nlights, whole = spec
     model = shadelab.get_model(name, **options, **params)
     dt = np.dtype(dtype).type
+    if not whole:
+        light_pass(kernels_for(model), _shade_entry(dt, nlights))
+        return
     P = np.zeros((3, 3), dt)
     N = np.tile(np.array([0.0, 0.0, 1.0], dt), (3, 1))
     lights = (np.ones(nlights, np.int64), np.tile([0.0, 1.0, 2.0], (nlights, 1)), np.ones((nlights, 3)))
     shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
+
+
+def _frame_compiled(entry: str, entries: set) -> bool:
+    """Whether the disk cache holds the shade frame that calls the light pass ``entry``."""
+    from shadelab.kernels._codegen import _frame_name
+
+    return (_frame_name(), _FRAME_OF[entry]) in entries
 
 
 class Compiling:
@@ -189,12 +209,14 @@ class Compiling:
 
 
 def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> Compiling:
-    """Start compiling the ``shade`` kernels of ``models`` (``dtype``, for shading with ``lights`` lights:
-    one light has a kernel of its own) that the disk cache does not hold yet, in ``workers`` processes at
-    once (default: one per CPU), and return at once: the caller goes on with work that needs no kernel
-    and calls ``wait()`` before its first render.
+    """Start compiling the light passes of ``models`` (``dtype``, for shading with ``lights`` lights:
+    one light has a pass of its own in float32) that the disk cache does not hold yet, and the shade frame
+    if it is missing (once: it serves every model), in ``workers`` processes at once (default: one per
+    CPU), and return at once: the caller goes on with work that needs no kernel and calls ``wait()``
+    before its first render.
 
-    A kernel compiles in one thread (Numba holds the GIL while it compiles, 1–3 s a model): a program
+    A pass compiles in one thread (Numba holds the GIL while it compiles, 0.5–1.6 s a model; the frame
+    ≈ 2 s): a program
     that knows which models it will shade (the report: its gallery) compiles them on every core and
     then loads them from the cache. The models go to the workers as plain data (family, options,
     parameter values) on their standard input, as the model study's tasks do; each worker is a fresh
@@ -212,7 +234,9 @@ def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int 
             continue
         seen.add(key)
         params = {k: (list(v) if isinstance(v, tuple) else v) for k, v in m.params().items()}
-        todo.append((m.family.name, dict(m.options), params, np.dtype(dt).name, max(1, int(lights))))
+        todo.append([m.family.name, dict(m.options), params, np.dtype(dt).name, max(1, int(lights)), False])
+    if todo and not _frame_compiled(entry, entries):
+        todo[0][5] = True  # the first model compiles the shade frame too, once (it serves every model)
     n_workers = min(workers or os.cpu_count() or 1, len(todo))
     if n_workers <= 1:
         for spec in todo:
@@ -236,22 +260,28 @@ def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int 
 
 
 def precompile(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> int:
-    """Compile the ``shade`` kernels of ``models`` that the disk cache does not hold yet, in parallel
+    """Compile the light passes of ``models`` that the disk cache does not hold yet, in parallel
     worker processes, and return how many were to be compiled (:func:`precompile_start`, then wait)."""
     return precompile_start(models, dtype, lights=lights, workers=workers).wait()
 
 
 def _shade_entry(dt, nlights: int) -> str:
-    """The shade kernel for ``nlights`` lights: float32 ``shade_f32`` shades two lights per pass over a
-    tile (an odd last one beside itself at intensity 0), ``shade1_f32`` one (a single light would be
-    shaded twice); float64 ``shade`` shades one light per pass, for any number (it compiles faster)."""
+    """The light pass for ``nlights`` lights: float32 ``pass2_f32`` shades two lights per pass over a
+    tile (an odd last one beside itself at intensity 0), ``pass1_f32`` one (a single light would be
+    shaded twice); float64 ``pass1`` shades one light per pass, for any number (it compiles faster)."""
     if dt is not np.float32:
-        return "shade"
-    return "shade1_f32" if nlights <= 1 else "shade_f32"
+        return "pass1"
+    return "pass1_f32" if nlights <= 1 else "pass2_f32"
+
+
+#: the shade frame (:func:`shadelab.kernels._codegen.frame_module`) that calls each light pass
+_FRAME_OF = {"pass1": "shade", "pass1_f32": "shade1_f32", "pass2_f32": "shade_f32"}
 
 
 def _shade_kernel(mod, dt, nlights: int):
-    return getattr(mod, _shade_entry(dt, nlights))
+    """The shade frame and the model's light pass for ``nlights`` lights in ``dt``."""
+    entry = _shade_entry(dt, nlights)
+    return getattr(frame_module(), _FRAME_OF[entry]), light_pass(mod, entry)
 
 
 def _rows(a, dt) -> np.ndarray:
@@ -304,7 +334,7 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     else:
         vis = np.ones((1, 1), dtype=dt)
     amb = np.array(np.broadcast_to(np.asarray(ambient_term, dtype=dt), (3,)), dtype=dt)
-    params = model.param_matrix(dt)
+    params = np.ascontiguousarray(model.param_matrix(dt))  # the passes take a C-contiguous matrix
     if out is None:
         out = np.empty((n, 3), dtype=dt)
     elif out.shape != (n, 3) or out.dtype != dt or not out.flags.c_contiguous:
@@ -312,10 +342,9 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     tile = TILE_F32 if dt is np.float32 else TILE
     ntiles = (n + tile - 1) // tile
     # flat (3n,) views: unit-stride addressing that LLVM can analyse (2-D indexing hides it)
-    mod = kernels_for(model)
-    kern = _shade_kernel(mod, dt, m)
-    _run(kern, ntiles, P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
-         vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1))
+    frame, lpass = _shade_kernel(kernels_for(model), dt, m)
+    _run(frame, ntiles, P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
+         vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1), lpass)
     return out
 
 

@@ -322,9 +322,11 @@ def affine_channel(family, grey: tuple[bool, ...]) -> int | None:
 
 
 def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...], affine: int | None = None) -> str:
-    """Source of the shade / eval kernels of one precision: ``ft`` the float type name ("f64"/"f32"),
-    ``sfx`` the suffix of the formula names (the float32 variants of :mod:`shadelab.kernels._f32`);
-    ``affine``: see :func:`affine_channel`."""
+    """Source of a model's light passes and evaluation kernels of one precision: ``ft`` the float type
+    name ("f64"/"f32"), ``sfx`` the suffix of the formula names (the float32 variants of
+    :mod:`shadelab.kernels._f32`); ``affine``: see :func:`affine_channel`. The passes are plain functions
+    here, compiled on first use as C callbacks (:func:`light_pass`) for the shared shade loops
+    (:func:`_frame_source`)."""
 
     # Grey parameters are read into locals before the loops: a load from ``params`` inside a loop
     # could alias the stores to the buffers as far as LLVM knows, so it would stay in the loop, and
@@ -365,22 +367,14 @@ def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...], aff
     def indent(lines, n):
         return "\n".join(" " * n + line for line in lines)
 
-    def light_setup(slot: str, j: str) -> str:
-        """Light ``j`` into tile slot ``slot`` ("a" or "b"): direction and weight at the tile's points
-        (:func:`shadelab.kernels._tiles.light_tile`), intensity into ``i{slot}r/g/b``."""
-        S = slot.upper()
-        return indent([f"light_tile{sfx}(buf[O_{S}X:O_{S}X + 4 * TILE], buf[O_PX:O_PX + 3 * TILE], cnt, i0, {j}, "
-                       "kind, lvec, vis, use_vis)",
-                       f"i{slot}r = {ft}(lint[{j}, 0])", f"i{slot}g = {ft}(lint[{j}, 1])",
-                       f"i{slot}b = {ft}(lint[{j}, 2])"], 12)
-
     point_loads = ["nx = buf[O_NX + i]", "ny = buf[O_NY + i]", "nz = buf[O_NZ + i]",
                    "vx = buf[O_VX + i]", "vy = buf[O_VY + i]", "vz = buf[O_VZ + i]"]
 
     def light_pass(slots: str) -> str:
-        """The formula's loop over the tile for the lights in ``slots`` ("ab": two lights shaded
-        together, "a": one), adding each light's ``intensity × weight × fcos`` to the sums, light a
-        before light b (the order of the sum over lights is the reference's)."""
+        """The formula's loop over a tile for the lights in ``slots`` ("ab": two lights shaded together,
+        "a": one), adding each light's ``intensity × weight × fcos`` to the sums, light a before light b
+        (the order of the sum over lights is the reference's). ``cnt = min(cnt, TILE)``: with the
+        bound known, LLVM proves the constant-offset buffers apart and vectorises without checks."""
         lines = [*point_loads]
         for sl in slots:
             lines += [f"{sl}x = buf[O_{sl.upper()}X + i]", f"{sl}y = buf[O_{sl.upper()}Y + i]",
@@ -390,12 +384,18 @@ def _kernel_source(sfx: str, ft: str, n_params: int, grey: tuple[bool, ...], aff
         for c, (ch, rgb) in enumerate((("R", "r"), ("G", "g"), ("B", "b"))):
             terms = " + ".join(f"i{sl}{rgb} * w{sl} * f{sl}{c}" for sl in slots)
             lines.append(f"buf[O_{ch} + i] = buf[O_{ch} + i] + {terms}")
-        return "            for i in range(cnt):\n" + indent(lines, 16)
-
-    # two lights per pass over the tile: the point's loads and the sums' loads and stores are shared,
-    # and the two formula evaluations are independent chains the CPU overlaps (measured on formula
-    # (5), 1080p, one thread: the recommended cheap power 19 % faster)
-    pair_pass, single_pass = light_pass("ab"), light_pass("a")
+        intensities = "".join(f", i{sl}r, i{sl}g, i{sl}b" for sl in slots)
+        text = f'''
+def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
+    """The formula for {"two lights" if len(slots) == 2 else "one light"} at the cnt points of a tile ({ft}): adds
+    intensity × weight × fcos to the tile's sums (a C callback of the shade loops, :func:`light_pass`)."""
+    cnt = min(cnt, TILE)
+{load_params}
+    for i in range(cnt):
+{indent(lines, 8)}
+'''
+        # the float32 passes' tile size and buffer offsets are their own (TILE_f32, O_PX_f32 …)
+        return re.sub(r"\b(TILE|O_[A-Z]+)\b", rf"\1{sfx}", text) if sfx else text
 
     def load(arr, names, normalise, o1="U1", o2="U2"):
         comps = f"{ft}({arr}[k]), {ft}({arr}[k + {o1}]), {ft}({arr}[k + {o2}])"
@@ -433,6 +433,43 @@ def {eval_name(n_uniform, unit, divide, soa)}{sfx}(N, L, V, params, out, k0, k1)
 {indent(lines, 8)}
 """
 
+    evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
+    # float64, the accurate path, compiled for every model a report or a fit uses: one light per pass,
+    # where two compile 35–80 % slower (the formula inlined twice as often) for a few per cent (exact
+    # pow, 1080p, 4 lights: 77 ms paired, 79 ms one light per pass); the speed path is float32
+    passes = light_pass("a") + (light_pass("ab") if ft == "f32" else "")
+    return passes + evals
+
+
+#: the light passes of a kernel module by the lights they shade at once: ``pass1`` (float64 and
+#: float32), ``pass2_f32`` (float32, two lights per pass over a tile)
+PASSES = {1: "pass1", 2: "pass2"}
+
+
+def _frame_source(sfx: str, ft: str) -> str:
+    """Source of the shade loops of one precision, shared by every model: the tiles, the points' loads
+    and normalisations, the lights' directions and weights at the tile's points, and the stores, with
+    the model's formula called once per tile and light (pair) through ``lpass``, a C callback of the
+    model's kernel module (:func:`light_pass`). Written once, this frame compiles once per machine and
+    precision; a model compiles only its formula's loop (measured 2026-12-21, AMD EPYC: Lambert's
+    whole shade kernel took 2.3 s to compile, the frame 2.1 s once, Lambert's pass 0.55 s, GGX's 0.9 s;
+    the same shading time: one call per tile and light)."""
+
+    def indent(lines, n):
+        return "\n".join(" " * n + line for line in lines)
+
+    def light_setup(slot: str, j: str) -> str:
+        """Light ``j`` into tile slot ``slot`` ("a" or "b"): direction and weight at the tile's points
+        (:func:`shadelab.kernels._tiles.light_tile`), intensity into ``i{slot}r/g/b``."""
+        S = slot.upper()
+        return indent([f"light_tile{sfx}(buf[O_{S}X:O_{S}X + 4 * TILE], buf[O_PX:O_PX + 3 * TILE], cnt, i0, {j}, "
+                       "kind, lvec, vis, use_vis)",
+                       f"i{slot}r = {ft}(lint[{j}, 0])", f"i{slot}g = {ft}(lint[{j}, 1])",
+                       f"i{slot}b = {ft}(lint[{j}, 2])"], 12)
+
+    def load_n():
+        return f"nx, ny, nz = normalize3{sfx}({ft}(N[k]), {ft}(N[k + U1]), {ft}(N[k + U2]))"
+
     def tile_loop(from_eye: bool) -> str:
         """One pass over a tile: P, unit N and unit V into the tile buffers, the ambient term into the
         sums; V towards the eye (``use_eye``) or read from the G-buffer."""
@@ -440,7 +477,7 @@ def {eval_name(n_uniform, unit, divide, soa)}{sfx}(N, L, V, params, out, k0, k1)
         lines = ["k = U3 * np.uint64(i0 + i)",
                  f"px = {ft}(P[k])", f"py = {ft}(P[k + U1])", f"pz = {ft}(P[k + U2])",
                  "buf[O_PX + i] = px", "buf[O_PY + i] = py", "buf[O_PZ + i] = pz",
-                 *load("N", "nx, ny, nz", True),
+                 load_n(),
                  "buf[O_NX + i] = nx", "buf[O_NY + i] = ny", "buf[O_NZ + i] = nz",
                  f"vx, vy, vz = normalize3{sfx}({view})",
                  "buf[O_VX + i] = vx", "buf[O_VY + i] = vy", "buf[O_VZ + i] = vz",
@@ -450,15 +487,15 @@ def {eval_name(n_uniform, unit, divide, soa)}{sfx}(N, L, V, params, out, k0, k1)
     tile_eye, tile_view = tile_loop(True), tile_loop(False)
     buffers = f"    buf = np.empty({len(BUFFERS)} * TILE, dtype=np.{'float32' if ft == 'f32' else 'float64'})"
 
-    def shade_kernel(name: str, doc: str, lights: str) -> str:
-        """A shade kernel: the tile pass, then ``lights`` (the light loop), then the tile's store."""
-        return f"""
+    def frame(name: str, doc: str, lights: str) -> str:
+        """A shade frame: the tile pass, then ``lights`` (the light loop), then the tile's store."""
+        text = f"""
 @njit(**_JIT{sfx})
-def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, amb, out, t0, t1):
-    \"\"\"{doc} ({ft}), tiles t0..t1-1: SoA tile buffers, lights outside, points inside.\"\"\"
+def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, amb, out, lpass, t0, t1):
+    \"\"\"{doc} ({ft}), tiles t0..t1-1: SoA tile buffers, lights outside, points inside; the formula is
+    ``lpass`` (a model's light pass, :func:`shadelab.kernels._codegen.light_pass`).\"\"\"
     npx = P.shape[0] // 3
     nlights = kind.shape[0]
-{load_params}
     # SoA tile buffers, one array: buf[O_PX + i] is component x of point i of the tile. Constant
     # offsets from one base let LLVM prove the buffers apart; separate arrays needed runtime
     # overlap checks (hundreds of instructions per tile) and spilled their pointers (measured at
@@ -486,31 +523,23 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
             out[k + U1] = buf[O_G + i]
             out[k + U2] = buf[O_B + i]
 """
+        # the float32 frames' tile size and buffer offsets are their own (TILE_f32, O_PX_f32 …):
+        # float32 tiles hold twice the points in the same bytes
+        return re.sub(r"\b(TILE|O_[A-Z]+)\b", rf"\1{sfx}", text) if sfx else text
 
-    single_lights = f"""\
+    single = frame("shade", "Integral formula, one light per pass", f"""\
         # one light at a time: its direction and weight at the tile's points, then the formula's loop
         for ja in range(nlights):
 {light_setup("a", "ja")}
-{single_pass}
-"""
-    evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
-
-    def shade_kernel(name: str, doc: str, lights: str, _make=shade_kernel) -> str:
-        # the float32 kernels' tile size and buffer offsets are their own (TILE_f32, O_PX_f32 …):
-        # float32 tiles hold twice the points in the same bytes
-        text = _make(name, doc, lights)
-        return re.sub(r"\b(TILE|O_[A-Z]+)\b", rf"\1{sfx}", text) if sfx else text
-
+            lpass(buf, cnt, iar, iag, iab, params)
+""")
     if ft == "f64":
-        # float64, the accurate path, compiled for every model a report or a fit uses: one light per
-        # pass, where two compile 35–80 % slower (the formula inlined twice as often) for a few per cent
-        # (exact pow, 1080p, 4 lights: 77 ms paired, 79 ms one light per pass); the speed path is float32
-        single = shade_kernel("shade", "Integral formula, one light per pass", single_lights)
-        return single + "\nshade1 = shade\n" + evals
-    paired = shade_kernel("shade", "Integral formula, two lights per pass", f"""\
+        return single
+    paired = frame("shade", "Integral formula, two lights per pass", f"""\
         # the lights two at a time (an odd one last, beside itself at intensity 0); per pass, first
         # the lights' directions and weights at the tile's points (no light-kind branch is left in the
-        # formula's loop)
+        # formula's loop); the two formula evaluations are independent chains the CPU overlaps (measured
+        # on formula (5), 1080p, one thread: the recommended cheap power 19 % faster)
         for jj in range((nlights + 1) // 2):
             ja = 2 * jj
             jb = min(ja + 1, nlights - 1)
@@ -520,10 +549,9 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
                 ibr = ZERO{sfx}
                 ibg = ZERO{sfx}
                 ibb = ZERO{sfx}
-{pair_pass}
+            lpass(buf, cnt, iar, iag, iab, ibr, ibg, ibb, params)
 """)
-    single = shade_kernel("shade1", "Integral formula, one light per pass", single_lights)
-    return paired + single + evals
+    return paired + single.replace(f"def shade{sfx}(", f"def shade1{sfx}(", 1)
 
 
 #: the evaluation kernels' variants (n_uniform, unit, divide, soa): one compiled function each, compiled
@@ -543,18 +571,15 @@ def eval_name(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
 
 def _module_source(family_name: str, options: dict, n_params: int, grey: tuple[bool, ...],
                    affine: int | None = None) -> str:
-    """Python source of the kernel module for one formula: float64 kernels (``shade``, ``eval_fcos``)
-    on the registry's formula, float32 kernels (``shade_f32``, ``eval_fcos_f32``) on its float32
-    variant (:func:`shadelab.kernels._f32.float32_variant`)."""
-    fm = "{" + ", ".join(repr(f) for f in sorted(FASTMATH)) + "}"
-    fm32 = "{" + ", ".join(repr(f) for f in sorted(FASTMATH_F32)) + "}"
+    """Python source of the kernel module for one formula: float64 light passes and evaluation kernels
+    (``pass1``, ``eval_fcos``) on the registry's formula, float32 ones (``pass1_f32``, ``pass2_f32``,
+    ``eval_fcos_f32``) on its float32 variant (:func:`shadelab.kernels._f32.float32_variant`)."""
     head = f"""\"\"\"Generated by shadelab.kernels for {family_name!r} with options {options!r}. Do not edit.\"\"\"
 import numpy as np
 from numba import njit
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
-from shadelab.kernels._tiles import light_tile_with
 from shadelab.mathops import TINY, select
 from shadelab.models.registry import get_family
 
@@ -566,10 +591,17 @@ fcos = njit(inline="always")(_formula)
 fcos_f32 = njit(inline="always")(float32_variant(_formula))
 normalize3_f32 = float32_variant(normalize3)
 dot3_f32 = float32_variant(dot3)
-# the light pass for this module's tile sizes (float32 tiles hold twice the points)
-light_tile = light_tile_with({TILE})
-light_tile_f32 = float32_variant(light_tile_with({TILE_F32}))
-f64 = np.float64
+{_common_head()}"""
+    return (head + _kernel_source("", "f64", n_params, grey, affine)
+            + _kernel_source("_f32", "f32", n_params, grey, affine))
+
+
+def _common_head() -> str:
+    """The constants of the kernel and frame modules: float types, tile sizes and buffer offsets,
+    unsigned indices and the compile options."""
+    fm = "{" + ", ".join(repr(f) for f in sorted(FASTMATH)) + "}"
+    fm32 = "{" + ", ".join(repr(f) for f in sorted(FASTMATH_F32)) + "}"
+    return f"""f64 = np.float64
 f32 = np.float32
 TINY_f32 = np.float32(TINY)
 ZERO = 0.0
@@ -587,8 +619,26 @@ U3 = np.uint64(3)
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm})
 _JIT_f32 = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm32})
 """
-    return (head + _kernel_source("", "f64", n_params, grey, affine)
-            + _kernel_source("_f32", "f32", n_params, grey, affine))
+
+
+def _frame_module_source() -> str:
+    """Python source of the shade frames (:func:`_frame_source`): ``shade`` (float64), ``shade_f32``
+    (float32, two lights per pass) and ``shade1_f32`` (float32, one)."""
+    head = f"""\"\"\"Generated by shadelab.kernels: the shade loops every model shares. Do not edit.\"\"\"
+import numpy as np
+from numba import njit
+
+from shadelab.geometry import normalize3
+from shadelab.kernels._f32 import float32_variant
+from shadelab.kernels._tiles import light_tile_with
+from shadelab.mathops import TINY
+
+normalize3_f32 = float32_variant(normalize3)
+# the light pass for this module's tile sizes (float32 tiles hold twice the points)
+light_tile = light_tile_with({TILE})
+light_tile_f32 = float32_variant(light_tile_with({TILE_F32}))
+{_common_head()}"""
+    return head + _frame_source("", "f64") + _frame_source("_f32", "f32")
 
 
 def _offsets(tile: int, sfx: str = "") -> str:
@@ -659,8 +709,9 @@ class _GuardedCache:
         return getattr(self._cache, attr)
 
 
-#: the kernel dispatchers of a generated module
-_KERNELS = tuple(k + sfx for sfx in ("", "_f32") for k in ("shade", "shade1", *(eval_name(*v) for v in EVAL_VARIANTS)))
+#: the dispatchers of a generated kernel module, and of the frame module
+_KERNELS = tuple(eval_name(*v) + sfx for sfx in ("", "_f32") for v in EVAL_VARIANTS)
+_FRAMES = ("shade", "shade_f32", "shade1_f32")
 
 #: a private directory used for this process when the cache directory cannot be used
 _fallback_dir: Path | None = None
@@ -689,7 +740,7 @@ def _usable_dir() -> Path:
         return _private_dir(directory, e)
 
 
-def _load(name: str, path: Path, source: str):
+def _load(name: str, path: Path, source: str, kernels=_KERNELS):
     """Execute the generated ``source`` as module ``name`` whose file is ``path``. Compiled from the
     text in memory, so no bytecode file is read (a damaged ``.pyc`` cannot break the import); the
     code's file name is ``path``, where Numba's cache looks for the machine code."""
@@ -701,7 +752,7 @@ def _load(name: str, path: Path, source: str):
     except BaseException:
         del sys.modules[name]
         raise
-    for kernel in _KERNELS:
+    for kernel in kernels:
         disp = getattr(mod, kernel)
         if disp._cache is not None and not isinstance(disp._cache, _GuardedCache):
             disp._cache = _GuardedCache(disp._cache, f"{name}.{kernel}")
@@ -728,15 +779,40 @@ def kernel_module(family, options: dict, grey: tuple[bool, ...]):
         return mod
     name = _module_name(family, options, grey)
     mod = _modules.get(name)
-    if mod is not None:
-        mod.__shadelab_family__ = family
-        _modules[key] = mod
-        return mod
+    if mod is None:
+        mod = _module(name, lambda: _module_source(family.name, dict(options), len(family.params), grey,
+                                                   affine_channel(family, grey)))
+    mod.__shadelab_family__ = family
+    _modules[key] = mod
+    return mod
+
+
+@functools.cache
+def _frame_name() -> str:
+    h = hashlib.sha256()
+    for part in (repr(sorted(FASTMATH)), repr(sorted(FASTMATH_F32)), str((TILE, TILE_F32)), _package_digest(),
+                 sys.version):
+        h.update(part.encode())
+        h.update(b"\0")
+    return f"shadelab_frame_{h.hexdigest()[:16]}"
+
+
+def frame_module():
+    """The loaded module of the shade frames every model shares (:func:`_frame_source`), generated and
+    compiled once per machine (the file name carries the digest of the shadelab sources)."""
+    name = _frame_name()
+    mod = _modules.get(name)
+    return mod if mod is not None else _module(name, _frame_module_source, _FRAMES)
+
+
+def _module(name: str, make_source, kernels=_KERNELS):
+    """Write (if the file differs) and load the generated module ``name`` whose text ``make_source()``
+    returns, once per process; a cache folder that cannot be written gives a private one."""
     with _lock:
         mod = _modules.get(name)
         if mod is not None:
             return mod
-        source = _module_source(family.name, dict(options), len(family.params), grey, affine_channel(family, grey))
+        source = make_source()
         directory = _usable_dir()
         path = directory / f"{name}.py"
         try:
@@ -751,8 +827,73 @@ def kernel_module(family, options: dict, grey: tuple[bool, ...]):
                     raise
                 path = _private_dir(directory, e) / f"{name}.py"
                 _write_atomic(path, source)
-        mod = _load(name, path, source)
-        mod.__shadelab_family__ = family
+        mod = _load(name, path, source, kernels)
+        mod.__shadelab_passes__ = {}
         _modules[name] = mod
-        _modules[key] = mod
         return mod
+
+
+def _pass_signature(name: str):
+    """Numba signature of the light pass ``name`` (``pass1``, ``pass1_f32``, ``pass2_f32``): the tile
+    buffer, the point count, the intensities of one or two lights, the parameter matrix."""
+    from numba import types
+
+    ft = types.float32 if name.endswith("_f32") else types.float64
+    lights = 2 if name.startswith(PASSES[2]) else 1
+    return types.void(ft[::1], types.intp, *(ft,) * (3 * lights), ft[:, ::1])
+
+
+_pass_lock = threading.Lock()
+
+
+class LightPass:
+    """A compiled light pass as the shade frames take it: a Numba ``cfunc`` passed by its address (Numba's
+    wrapper-address protocol) with its Numba type worked out once, not on every call (typing the
+    ``cfunc`` object itself took 10 µs a call, its unboxing more: a frame call 23 µs, with this 10 µs)."""
+
+    __slots__ = ("cfunc", "numba_type", "address")
+
+    def __init__(self, cfunc):
+        from numba import typeof
+
+        self.cfunc = cfunc  # keeps the machine code alive
+        self.numba_type = typeof(cfunc)
+        self.address = cfunc.address
+
+    def __wrapper_address__(self, sig=None) -> int:
+        return self.address
+
+
+def _register_light_pass_type() -> None:
+    from numba.extending import typeof_impl
+
+    @typeof_impl.register(LightPass)
+    def _typeof_light_pass(val, c):
+        return val.numba_type
+
+
+_register_light_pass_type()
+
+
+def light_pass(mod, name: str) -> LightPass:
+    """The light pass ``name`` of the kernel module ``mod`` compiled as a C callback (a Numba ``cfunc``,
+    cached on disk like the kernels), which the shade frames take as a first-class function: every
+    callback of one precision has one type, so one compiled frame serves every model. Compiled on
+    first use."""
+    from numba.core import sigutils
+    from numba.core.ccallback import CFunc
+
+    passes = mod.__shadelab_passes__
+    cf = passes.get(name)
+    if cf is None:
+        with _pass_lock:
+            cf = passes.get(name)
+            if cf is None:
+                fm = FASTMATH_F32 if name.endswith("_f32") else FASTMATH
+                cf = CFunc(getattr(mod, name), sigutils.normalize_signature(_pass_signature(name)), locals={},
+                           options={"nogil": True, "error_model": "numpy", "fastmath": set(fm)})
+                cf.enable_caching()
+                cf._cache = _GuardedCache(cf._cache, f"{mod.__name__}.{name}")
+                cf.compile()
+                cf = passes[name] = LightPass(cf)
+    return cf

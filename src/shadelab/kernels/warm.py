@@ -1,5 +1,6 @@
-"""``python -m shadelab.kernels.warm``: compile the ``shade`` kernels of the models given on standard
-input (a JSON list of ``[family, options, params, dtype, lights]``) into the disk cache, one after another.
+"""``python -m shadelab.kernels.warm``: compile the light passes of the models given on standard input (a
+JSON list of ``[family, options, params, dtype, lights, whole]``; ``whole``: the shade frame too) into
+the disk cache, one after another.
 
 The worker process of :func:`shadelab.kernels.precompile`.
 """
