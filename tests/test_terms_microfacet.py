@@ -139,3 +139,24 @@ def test_masking_forms():
     # finite at the degenerate L = −V (V·H = 0) and at grazing
     assert np.isfinite(mf.g_v_groove(0.0, 0.0, 0.0, 0.0)) and np.isfinite(mf.g_kelemen(0.0, 0.0, 0.0))
     assert np.isfinite(mf.g_schlick_ggx(0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("alpha", [1e-3, 0.05, 0.3, 1.0, 2.0])
+def test_ggx_visibility_closed_forms_equal_the_lambda_composition(alpha):
+    """``gv_smith_*_ggx`` = G/(N·V) in closed form equals the Λ composition (Heitz 2014 eq. 86 and 99,
+    through ``smith_t2_iso`` and ``lambda_ggx``) divided by N·V, from grazing to normal incidence."""
+    c = np.concatenate([np.geomspace(1e-6, 1.0, 60), np.linspace(0.01, 0.99, 41)])
+    nl, nv = np.meshgrid(c, c)
+    lam_l, lam_v = mf.lambda_ggx(mf.smith_t2_iso(nl, alpha)), mf.lambda_ggx(mf.smith_t2_iso(nv, alpha))
+    sep = mf.g_smith_separable(lam_l, lam_v) / nv
+    cor = mf.g_smith_correlated(lam_l, lam_v) / nv
+    assert np.max(np.abs(mf.gv_smith_separable_ggx(nl, nv, alpha) / sep - 1.0)) <= 1e-13
+    assert np.max(np.abs(mf.gv_smith_correlated_ggx(nl, nv, alpha) / cor - 1.0)) <= 1e-13
+    # normal incidence: G = 1; hand value at N·L = N·V = 0.5, α = 0.3: s = sqrt(0.25·0.91 + 0.09)
+    assert mf.gv_smith_separable_ggx(1.0, 1.0, alpha) == pytest.approx(1.0, rel=1e-15)
+    s = np.sqrt(0.25 * 0.91 + 0.09)
+    assert mf.gv_smith_separable_ggx(0.5, 0.5, 0.3) == pytest.approx(4 * 0.5 / (0.5 + s) ** 2, rel=1e-15)
+    assert mf.gv_smith_correlated_ggx(0.5, 0.5, 0.3) == pytest.approx(2 * 0.5 / (2 * s * 0.5), rel=1e-15)
+    # finite where a model gates the value off
+    assert np.all(np.isfinite(mf.gv_smith_separable_ggx(np.array([-1.0, 0.0]), np.array([0.5, 0.0]), alpha)))
+    assert np.all(np.isfinite(mf.gv_smith_correlated_ggx(np.array([-1.0, 0.0]), np.array([0.5, 0.0]), alpha)))

@@ -201,6 +201,38 @@ def g_smith_correlated(lam_l, lam_v):
 
 
 @formula
+def _ggx_s(c, a2):
+    """``sqrt(c² (1 − α²) + α²) = c · sqrt(1 + α² tan²θ)``: GGX's Smith Λ is ``(s/c − 1)/2``; s ≥ min(1, α)
+    for 0 ≤ c ≤ 1."""
+    return np.sqrt(c * c * (1.0 - a2) + a2)
+
+
+@formula
+def gv_smith_separable_ggx(nl, nv, alpha):
+    """``G / (N·V)`` of isotropic GGX with separable Smith masking, in closed form:
+    ``G1(c) = 2c / (c + s(c))`` (:func:`_ggx_s`), so ``G/(N·V) = 4 (N·L) / ((N·L + sL)(N·V + sV))``.
+
+    The same value as ``g_smith_separable(lambda_ggx(smith_t2_iso(N·L, α)), …) / (N·V)`` for
+    N·L, N·V > 0 (tested to 1e-13), with one division instead of four: the division by N·V of the
+    microfacet denominator cancels. Guard: ``c + s(c) ≥ min(1, α)`` for c ≥ 0, but 0 at c = −1, where a
+    model gates the value off; the product is floored at TINY so it stays finite there."""
+    a2 = alpha * alpha
+    return 4.0 * nl / np.maximum((nl + _ggx_s(nl, a2)) * (nv + _ggx_s(nv, a2)), TINY)
+
+
+@formula
+def gv_smith_correlated_ggx(nl, nv, alpha):
+    """``G / (N·V)`` of isotropic GGX with height-correlated Smith masking (Heitz 2014 eq. 99), in
+    closed form: ``1 + Λ(L) + Λ(V) = (sL N·V + sV N·L) / (2 (N·L)(N·V))`` (:func:`_ggx_s`), so
+    ``G/(N·V) = 2 (N·L) / (sL N·V + sV N·L)`` — the form real-time engines use for the visibility term
+    (Heitz 2014 §5.3). Equal to the Λ composition divided by N·V (tested to 1e-13). Guard: the
+    denominator is 0 where N·L = N·V = 0 (and may be ≤ 0 below the horizon, where a model gates the
+    value off): floored at TINY."""
+    a2 = alpha * alpha
+    return 2.0 * nl / np.maximum(_ggx_s(nl, a2) * nv + _ggx_s(nv, a2) * nl, TINY)
+
+
+@formula
 def g1_ggx(cos_v, alpha):
     """Exact Smith G1 of isotropic GGX: ``2 / (1 + sqrt(1 + α² tan²θ))`` (Walter et al. 2007 eq. 34)."""
     return 2.0 / (1.0 + np.sqrt(1.0 + smith_t2_iso(cos_v, alpha)))
