@@ -4,14 +4,18 @@ Two kernels per model formula:
 
 ``shade_points``
     the integral formula ``I = Ia·ka + Σⱼ Ilⱼ·attⱼ·visⱼ·fcos(N, Lⱼ, V)`` at G-buffer points, per tile
-    of 128 points held in an L1 tile buffer (structure of arrays): first each light's unit direction
+    of points held in an L1 tile buffer (structure of arrays): first each light's unit direction
     and weight (:func:`shadelab.illumination.lights.light_vector`, one loop per light kind,
     :mod:`shadelab.kernels._tiles`), then the model's own ``Model.formula`` for the three channels in
-    a unit-stride loop over the tile's points that LLVM vectorises. float32 (``shade_f32``) shades two
-    lights per pass (the point's loads and the sums are shared, the two evaluations overlap; an odd
-    last light is shaded beside itself at intensity 0), or one for a single light (``shade1_f32``);
-    float64 (``shade``) one light per pass, which compiles faster. Memory is the output plus 20 KiB
-    per thread: no ``(points × lights × 3)`` temporaries.
+    a unit-stride loop over the tile's points that LLVM vectorises (the model's *light pass*). The
+    loops around the formula are the same for every model: they are compiled once per machine and
+    precision (the *frame*, :func:`shadelab.kernels._codegen.frame_module`) and call the light pass, a
+    C callback, once per tile and light, so a model compiles only its formula's loop. float32 (frame
+    ``shade_f32``, pass ``pass2_f32``) shades two lights per pass (the point's loads and the sums are
+    shared, the two evaluations overlap; an odd last light is shaded beside itself at intensity 0), or
+    one for a single light (``shade1_f32``, ``pass1_f32``); float64 (``shade``, ``pass1``) one light per
+    pass, which compiles faster. Memory is the output plus 20 KiB per thread: no
+    ``(points × lights × 3)`` temporaries.
 ``eval_fcos`` / ``eval_f``
     the model on arrays of direction pairs (fitting, search, BRDF benchmarks).
 

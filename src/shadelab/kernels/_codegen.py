@@ -17,13 +17,24 @@ The file name carries a digest of the shadelab sources and of the module that de
 so an edited formula gets a new file (Numba's own cache does not notice edits in *called*
 functions).
 
+Frame and light passes
+----------------------
+A model's module holds its formula's loops: the evaluation kernels and, for shading, the *light
+passes* (``pass1``, ``pass1_f32``, ``pass2_f32``: the formula over one tile of points for one or two
+lights), compiled on first use as C callbacks (:func:`light_pass`). Everything around them — tiles,
+loads and normalisations, light directions and weights, stores — is the *frame*, generated once into
+a module of its own (:func:`frame_module`, its name a digest of the shadelab sources) and compiled
+once per machine: its ``lpass`` argument has one Numba type for every pass of a precision (a
+first-class function type), so one compiled frame serves every model. Before, each model compiled its
+own copy of the frame: ≈ 1.5 s of the 2.3 s Lambert took.
+
 Precision
 ---------
 The formulas are written with Python float literals (``0.0``, ``TINY``, ``np.pi``), which Numba types
 as float64, so on float32 inputs a formula would mix float32 and float64 (LLVM: "floating point
 conversion changes vector width"; measured: such a float32 GGX evaluation ran at 0.4× the float64
-one). The float64 kernels (``shade``, ``eval_fcos``) run the registry's formula; the float32 kernels
-(``shade_f32``, ``eval_fcos_f32``) run its float32 variant (:mod:`shadelab.kernels._f32`), float32
+one). The float64 kernels (``pass1``, ``eval_fcos``) run the registry's formula; the float32 kernels
+(``pass1_f32``, ``pass2_f32``, ``eval_fcos_f32``) run its float32 variant (:mod:`shadelab.kernels._f32`), float32
 arithmetic throughout, 8 lanes per AVX2 vector. Their error is float32 evaluation: ≤ 1e-4 relative
 for the registry's models at their defaults, growing with the sharpness of a lobe (see
 :mod:`shadelab.kernels._f32`).
