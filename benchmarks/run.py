@@ -331,7 +331,7 @@ def bench_forms(width, height, repeats, threads):
 # ------------------------------------------------------------------------------------------------
 
 
-def _mitsuba(n_pairs, repeats, alpha, distribution="ggx"):
+def _mitsuba(n_pairs, repeats, alpha, distribution="ggx", conductor=False):
     script = ROOT / "benchmarks" / "mitsuba_ggx.py"
     candidates = [sys.executable]
     extra = os.environ.get("SHADELAB_MITSUBA_PYTHON")  # a Python with Mitsuba, if not this one
@@ -340,7 +340,8 @@ def _mitsuba(n_pairs, repeats, alpha, distribution="ggx"):
     reasons = []
     for py in candidates:
         res = subprocess.run([py, str(script), "--n-pairs", str(n_pairs), "--repeats", str(repeats), "--alpha",
-                              str(alpha), "--distribution", distribution], capture_output=True, text=True)
+                              str(alpha), "--distribution", distribution, *(["--conductor"] if conductor else [])],
+                             capture_output=True, text=True)
         if res.returncode != 0:
             reasons.append(f"{py}: exit {res.returncode}: {res.stderr.strip()[-300:]}")
             continue
@@ -351,6 +352,44 @@ def _mitsuba(n_pairs, repeats, alpha, distribution="ggx"):
         data["python"] = "this Python" if py == sys.executable else "$SHADELAB_MITSUBA_PYTHON"
         return data
     return {"skipped": "; ".join(reasons)}
+
+
+#: rounds of (shadelab, Mitsuba, shadelab) in a comparison with Mitsuba: this machine's speed drifts by
+#: up to 2× between runs (one round's ratio moved from 0.74× to 1.16× between two runs of 2026-12-21), so
+#: each round's ratio compares runs seconds apart and the median round is reported
+MITSUBA_ROUNDS = 5
+
+
+def _against_mitsuba(cases: dict, mitsuba, repeats: int, n_pairs: int, label: str):
+    """Rows of ``cases`` against ``mitsuba()`` (a :func:`_mitsuba` result) over :data:`MITSUBA_ROUNDS`
+    rounds: each case's best time over all rounds, and ``vs_mitsuba``, the median over rounds of Mitsuba's
+    best / the case's best of that round (shadelab measured before and after Mitsuba in each round).
+    Returns the rows and the fastest Mitsuba result (with ``round_seconds``, its best of each round)."""
+    best, ratios, mi, mi_rounds = {}, {k: [] for k in cases}, None, []
+    for _ in range(MITSUBA_ROUNDS):
+        t = best_of(cases, repeats)
+        m = mitsuba()
+        if "seconds" not in m:  # no Mitsuba here: shadelab's times alone, one round
+            best = t
+            mi = m
+            break
+        t2 = best_of(cases, repeats)
+        mi_rounds.append(m["seconds"])
+        if mi is None or m["seconds"] < mi["seconds"]:
+            mi = m
+        for k in cases:
+            tk = min(t[k], t2[k])
+            best[k] = min(best.get(k, np.inf), tk)
+            ratios[k].append(m["seconds"] / tk)
+    rows = [{"case": k, "seconds": v, "mpairs_s": n_pairs / v / 1e6} for k, v in best.items()]
+    if "seconds" in mi:
+        mi["round_seconds"] = mi_rounds
+        for r in rows:
+            r["vs_mitsuba"] = float(np.median(ratios[r["case"]]))
+            r["round_ratios"] = ratios[r["case"]]
+        rows.append({"case": label.format(**mi), "seconds": mi["seconds"], "mpairs_s": n_pairs / mi["seconds"] / 1e6,
+                     "vs_mitsuba": 1.0})
+    return rows, mi
 
 
 #: the GGX row the target applies to (unit directions, as Mitsuba's eval takes them)
@@ -373,32 +412,54 @@ def bench_ggx(n_pairs, repeats):
     # normalise them); the other rows normalise N, L, V per pair as Model.fcos does
     # component arrays (column-major (n, 3)): the layout of Mitsuba's inputs, read without deinterleaving
     Lc, Vc = np.asfortranarray(L), np.asfortranarray(V)
+    # a result array kept between calls, as Dr.Jit's allocator keeps its memory
+    kept = np.empty((3, n_pairs), np.float32).T
     cases = {
         SOA_F32: lambda: eval_fcos(m, N32, Lc, Vc, dtype=np.float32, assume_unit=True),
+        SOA_F32 + ", out= (a kept result array)": lambda: eval_fcos(m, N32, Lc, Vc, dtype=np.float32, assume_unit=True,
+                                                                   out=kept),
         UNIT_F32: lambda: eval_fcos(m, N32, L, V, dtype=np.float32, assume_unit=True),
         "shadelab eval_fcos f32": lambda: eval_fcos(m, N32, L, V, dtype=np.float32),
         "shadelab eval_fcos f64, assume_unit": lambda: eval_fcos(m, N64, L64, V64, dtype=np.float64,
                                                                  assume_unit=True),
         "shadelab eval_fcos f64": lambda: eval_fcos(m, N64, L64, V64, dtype=np.float64),
-        "NumPy Model.fcos f64": lambda: m.fcos(N64, L64, V64),
     }
-    t = best_of(cases, repeats)
-    mi = _mitsuba(n_pairs, repeats, alpha)
-    t2 = best_of({k: v for k, v in cases.items() if "shadelab" in k}, repeats)  # after Mitsuba, same run
-    for k, v in t2.items():
-        t[k] = min(t[k], v)
+    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha), repeats, n_pairs,
+                                "Mitsuba {mitsuba_version} {variant} ({threads} threads)")
+    numpy_ref = "NumPy Model.fcos f64"  # 200 ms a call: once, not in every round
+    t_np = best_of({numpy_ref: lambda: m.fcos(N64, L64, V64)}, 3)[numpy_ref]
+    row = {"case": numpy_ref, "seconds": t_np, "mpairs_s": n_pairs / t_np / 1e6}
+    if "seconds" in mi:
+        row["vs_mitsuba"] = mi["seconds"] / t_np
+    rows.insert(len(cases), row)
     mean = float(eval_fcos(m, N64, L64, V64)[:, 0].mean())
     ref = eval_fcos(m, N64, L64, V64)
     scale = float(np.abs(ref).max())
-    errors = {k: float(np.abs(cases[k]().astype(np.float64) - ref).max()) / scale for k in cases if "shadelab" in k}
-    rows = [{"case": k, "seconds": v, "mpairs_s": n_pairs / v / 1e6} for k, v in t.items()]
-    if "seconds" in mi:
-        rows.append({"case": f"Mitsuba {mi['mitsuba_version']} {mi['variant']} ({mi['threads']} threads)",
-                     "seconds": mi["seconds"], "mpairs_s": n_pairs / mi["seconds"] / 1e6})
-        for r in rows:
-            r["vs_mitsuba"] = mi["seconds"] / r["seconds"]
+    errors = {k: float(np.abs(cases[k]().astype(np.float64) - ref).max()) / scale for k in cases}
     return {"rows": rows, "mitsuba": mi, "n_pairs": n_pairs, "mean_fcos": mean, "alpha": alpha, "errors": errors,
-            "beckmann": _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats)}
+            "beckmann": _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats),
+            "conductor": _bench_conductor(N32, L, V, Lc, Vc, alpha, repeats)}
+
+
+#: the RGB conductor of benchmarks/mitsuba_ggx.py --conductor
+CONDUCTOR = {"eta": (0.2, 0.9, 1.1), "k": (3.9, 2.4, 2.2)}
+
+
+def _bench_conductor(N32, L, V, Lc, Vc, alpha, repeats):
+    """GGX with an RGB conductor's Fresnel term on both sides: Mitsuba's F = 1 result is one value for the
+    three channels (one array written), shadelab's three arrays; with a coloured F both compute and
+    write three channels."""
+    n_pairs = L.shape[0]
+    m = shadelab.get_model("ggx", kd=0.0, ks=1.0, alpha=alpha, fresnel="conductor", masking="smith_separable",
+                           **CONDUCTOR)
+    cases = {"shadelab eval_fcos f32, assume_unit, component arrays (SoA), conductor":
+             lambda: eval_fcos(m, N32, Lc, Vc, dtype=np.float32, assume_unit=True),
+             "shadelab eval_fcos f32, assume_unit, conductor":
+             lambda: eval_fcos(m, N32, L, V, dtype=np.float32, assume_unit=True)}
+    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha, conductor=True), repeats, n_pairs,
+                                "Mitsuba {mitsuba_version} {variant} conductor ({threads} threads)")
+    ref = m.fcos(np.array([0.0, 0.0, 1.0]), L.astype(np.float64), V.astype(np.float64))
+    return {"rows": rows, "mitsuba": mi, "mean_fcos": float(ref[:, 0].mean())}
 
 
 def _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats):
@@ -415,16 +476,8 @@ def _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats):
              lambda: eval_fcos(bk, N32, L, V, dtype=np.float32, assume_unit=True),
              "shadelab cook_torrance eval_fcos f32, assume_unit (V-groove G, Schlick F)":
              lambda: eval_fcos(ct, N32, L, V, dtype=np.float32, assume_unit=True)}
-    t = best_of(cases, repeats)
-    mi = _mitsuba(n_pairs, repeats, alpha, "beckmann")
-    for k, v in best_of(cases, repeats).items():  # after Mitsuba, same run
-        t[k] = min(t[k], v)
-    rows = [{"case": k, "seconds": v, "mpairs_s": n_pairs / v / 1e6} for k, v in t.items()]
-    if "seconds" in mi:
-        rows.append({"case": f"Mitsuba {mi['mitsuba_version']} {mi['variant']} beckmann ({mi['threads']} threads)",
-                     "seconds": mi["seconds"], "mpairs_s": n_pairs / mi["seconds"] / 1e6})
-        for r in rows:
-            r["vs_mitsuba"] = mi["seconds"] / r["seconds"]
+    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha, "beckmann"), repeats, n_pairs,
+                                "Mitsuba {mitsuba_version} {variant} beckmann ({threads} threads)")
     ref64 = bk.fcos(np.array([0.0, 0.0, 1.0]), L.astype(np.float64), V.astype(np.float64))
     mean = float(ref64[:, 0].mean())
     return {"rows": rows, "mitsuba": mi, "mean_fcos": mean}
@@ -676,6 +729,11 @@ def targets(res) -> list[str]:
     elif gg:
         out.append(f"- SKIPPED: GGX vs Mitsuba ({gg['mitsuba']['skipped']})")
     bk = gg.get("beckmann") if gg else None
+    cd = gg.get("conductor") if gg else None
+    if cd and "seconds" in cd["mitsuba"]:
+        for r in cd["rows"][:-1]:
+            out.append(f"- (not the target's case: {r['case']}, both sides writing three channels: "
+                       f"{r['vs_mitsuba']:.2f}× Mitsuba's conductor)")
     if bk and "seconds" in bk["mitsuba"]:
         r = bk["rows"][0]
         line(r["vs_mitsuba"] >= 1.0, f"Beckmann evaluation ≥ 1.0× Mitsuba llvm (measured as GGX is), {r['case']}: "
@@ -815,6 +873,14 @@ def report(env, res, quick) -> str:
             add(f"Mitsuba: {mi['variant']}, Dr.Jit {mi['drjit_version']}, LLVM {mi['llvm_version']}, run by "
                 f"{mi['python']}; first call (trace + JIT) {mi['warmup_seconds']:.2f} s, not counted. Mean of "
                 f"channel 0: Mitsuba {mi['mean_eval']:.6f}, shadelab {gg['mean_fcos']:.6f}.")
+            add("")
+            add(f"Times are the best over {len(mi['round_seconds'])} rounds of (shadelab, Mitsuba, shadelab); the "
+                "ratio is the median over the rounds of each round's own ratio (the machine's speed drifts between "
+                "rounds). Mitsuba's best per round: " + ", ".join(_fmt_t(x) for x in mi["round_seconds"]) + "; "
+                "the target rows' ratio per round: " + "; ".join(
+                    f"{r['case'].removeprefix('shadelab eval_fcos ')}: "
+                    + ", ".join(f"{x:.2f}" for x in r["round_ratios"])
+                    for r in gg["rows"] if r["case"] in (UNIT_F32, SOA_F32)) + ".")
         else:
             add(f"Mitsuba skipped: {gg['mitsuba']['skipped']}")
         if gg.get("errors"):
@@ -836,6 +902,20 @@ def report(env, res, quick) -> str:
                 f"{bk['mean_fcos']:.6f}. Cook–Torrance has other terms: its ratio is a cost comparison only.")
         else:
             add(f"Mitsuba skipped: {bk['mitsuba']['skipped']}")
+    cd = gg.get("conductor") if gg else None
+    if cd:
+        add("")
+        add(f"The same GGX with an RGB conductor's Fresnel term (eta = {CONDUCTOR['eta']}, k = {CONDUCTOR['k']}) on "
+            "both sides. With F = 1 above, Mitsuba's result is one value for the three channels (one array "
+            "written, a third of shadelab's output traffic); here both compute and write three channels:")
+        add("")
+        has_mi = "seconds" in cd["mitsuba"]
+        L += _pairs_table(cd["rows"], "Mitsuba's conductor" if has_mi else None)
+        if has_mi:
+            add(f"Mean of channel 0: Mitsuba {cd['mitsuba']['mean_eval']:.6f}, shadelab (NumPy, f64) "
+                f"{cd['mean_fcos']:.6f}; medians over {len(cd['mitsuba']['round_seconds'])} rounds as above.")
+        else:
+            add(f"Mitsuba skipped: {cd['mitsuba']['skipped']}")
     pw = res.get("powers")
     if pw:
         w, h = pw["size"]
