@@ -220,9 +220,8 @@ def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int 
     before its first render.
 
     A pass compiles in one thread (Numba holds the GIL while it compiles, 0.5–1.6 s a model; the frame
-    ≈ 2 s): a program
-    that knows which models it will shade (the report: its gallery) compiles them on every core and
-    then loads them from the cache. The models go to the workers as plain data (family, options,
+    ≈ 2 s): a program that knows which models it will shade (the report: its gallery) compiles them on
+    every core and then loads them from the cache. The models go to the workers as plain data (family, options,
     parameter values) on their standard input, as the model study's tasks do; each worker is a fresh
     ``python -m shadelab.kernels.warm`` (not a multiprocessing child, which would import the caller's
     ``__main__`` again). A worker that fails costs nothing but time: what it did not compile is compiled
