@@ -160,3 +160,24 @@ def test_ggx_visibility_closed_forms_equal_the_lambda_composition(alpha):
     # finite where a model gates the value off
     assert np.all(np.isfinite(mf.gv_smith_separable_ggx(np.array([-1.0, 0.0]), np.array([0.5, 0.0]), alpha)))
     assert np.all(np.isfinite(mf.gv_smith_correlated_ggx(np.array([-1.0, 0.0]), np.array([0.5, 0.0]), alpha)))
+
+
+@pytest.mark.parametrize("alpha", [1e-3, 0.05, 0.3, 1.0, 2.0])
+def test_beckmann_walter_masking_fractions_equal_the_lambda_composition(alpha):
+    """``gv_smith_*_beckmann_walter`` (G/(N·V) as one fraction of Walter et al.'s rational G1) equals the
+    Λ composition through ``smith_t2_iso`` and ``lambda_beckmann_walter`` divided by N·V, on both sides
+    of the switch at a = 1.6, from grazing to normal incidence."""
+    c = np.concatenate([np.geomspace(1e-5, 1.0, 60), np.linspace(0.01, 0.99, 41)])
+    nl, nv = np.meshgrid(c, c)
+    lam_l = mf.lambda_beckmann_walter(mf.smith_t2_iso(nl, alpha))
+    lam_v = mf.lambda_beckmann_walter(mf.smith_t2_iso(nv, alpha))
+    sep = mf.g_smith_separable(lam_l, lam_v) / nv
+    cor = mf.g_smith_correlated(lam_l, lam_v) / nv
+    assert np.max(np.abs(mf.gv_smith_separable_beckmann_walter(nl, nv, alpha) / sep - 1.0)) <= 1e-13
+    assert np.max(np.abs(mf.gv_smith_correlated_beckmann_walter(nl, nv, alpha) / cor - 1.0)) <= 1e-13
+    # hand value: c = 0.5, α = 0.3: a = 0.5/(0.3·sqrt(0.75)) = 1.9245 ≥ 1.6, so G1 = 1; c = 0.2: a = 0.6804
+    a = 0.2 / (0.3 * np.sqrt(0.96))
+    g1 = (3.535 * a + 2.181 * a * a) / (1 + 2.276 * a + 2.577 * a * a)
+    assert mf.gv_smith_separable_beckmann_walter(0.5, 0.5, 0.3) == pytest.approx(1 / 0.5, rel=1e-15)
+    assert mf.gv_smith_separable_beckmann_walter(0.2, 0.5, 0.3) == pytest.approx(g1 / 0.5, rel=1e-14)
+    assert mf.gv_smith_correlated_beckmann_walter(0.2, 0.5, 0.3) == pytest.approx(g1 / 0.5, rel=1e-14)

@@ -41,7 +41,9 @@ from shadelab.terms.microfacet import (
     g_smith_correlated,
     g_smith_separable,
     g_v_groove,
+    gv_smith_correlated_beckmann_walter,
     gv_smith_correlated_ggx,
+    gv_smith_separable_beckmann_walter,
     gv_smith_separable_ggx,
     lambda_beckmann,
     lambda_beckmann_walter,
@@ -117,6 +119,9 @@ def build_microfacet(dist, idx, *, fresnel, masking, g1, anisotropy, normalizati
     # division instead of four, the same values to 4e-16 (measured 2026-12-21: the float32 evaluation
     # 24 % faster on 2 threads, AMD EPYC Zen 5; op count 83 → 71)
     closed_gv = smith and dist == "ggx" and not aniso
+    # isotropic Beckmann with Walter et al.'s rational G1 (Mitsuba's form): G/(N·V) as one fraction
+    # (terms.microfacet.gv_smith_*_beckmann_walter), one division instead of seven
+    closed_bw = smith and dist == "beckmann" and g1 == "walter" and not aniso
     if dist == "ggx":
         lam = lambda_ggx
     elif g1 == "walter":
@@ -149,6 +154,11 @@ def build_microfacet(dist, idx, *, fresnel, masking, g1, anisotropy, normalizati
                 gv = gv_smith_separable_ggx(nl, nv, ax)
             else:
                 gv = gv_smith_correlated_ggx(nl, nv, ax)
+        elif closed_bw:
+            if masking == "smith_separable":
+                gv = gv_smith_separable_beckmann_walter(nl, nv, ax)
+            else:
+                gv = gv_smith_correlated_beckmann_walter(nl, nv, ax)
         elif smith:
             if aniso:
                 lam_l = lam(smith_t2(dot3(tx, ty, tz, lx, ly, lz), dot3(bx, by, bz, lx, ly, lz), nl, ax, ay))
@@ -181,7 +191,7 @@ def build_microfacet(dist, idx, *, fresnel, masking, g1, anisotropy, normalizati
             f = f_conductor(vh, p[i_eta], p[i_k])
         # fcos = f·(N·L): the N·L of the denominator cancels. Guard: N·V → 0 is floored at TINY; every
         # masking term above vanishes at least like N·V there, so G/(N·V) stays bounded.
-        if closed_gv:
+        if closed_gv or closed_bw:
             spec = ks * f * d * gv * scale
         else:
             spec = ks * f * d * g * scale / np.maximum(nv, TINY)

@@ -183,6 +183,43 @@ def lambda_beckmann_walter(t2):
 
 
 @formula
+def _walter_g1_parts(c, alpha):
+    """Numerator and denominator of Walter et al.'s rational G1 of Beckmann (2007, eq. 27) at the cosine
+    ``c``: ``a = c / (α sqrt(1 − c²))`` (``1/sqrt(t2)`` without forming ``t2``), ``G1 = (3.535 a + 2.181 a²) /
+    (1 + 2.276 a + 2.577 a²)`` for ``a < 1.6``, else both parts 1 (G1 = 1). Guard: as in
+    :func:`lambda_beckmann_walter`, ``a`` is floored at TINY and ``sin²θ`` at TINY² (``a ≥ 1e12 c/α`` at
+    ``c = 1``, where the switch gives 1)."""
+    # written c · (1/α) · (1/sqrt(·)): a constant reciprocal and a reciprocal square root (float32: the
+    # hardware estimate with a Newton step), no division per pair
+    a = np.maximum(c * (1.0 / alpha) * (1.0 / np.sqrt(np.maximum(1.0 - c * c, TINY * TINY))), TINY)
+    small = a < 1.6
+    num = select(small, 3.535 * a + 2.181 * a * a, 1.0)
+    den = select(small, 1.0 + 2.276 * a + 2.577 * a * a, 1.0)
+    return num, den
+
+
+@formula
+def gv_smith_separable_beckmann_walter(nl, nv, alpha):
+    """``G / (N·V)`` of isotropic Beckmann with separable Smith masking and Walter et al.'s rational G1,
+    as one fraction: ``G = (numL numV) / (denL denV)`` (:func:`_walter_g1_parts`), one division instead of
+    seven (two per ``t2``, per Λ, per G and the one by N·V). Equal to the Λ composition
+    (``lambda_beckmann_walter``) divided by N·V (tested to 1e-13). Guard: the denominator is floored at TINY."""
+    num_l, den_l = _walter_g1_parts(nl, alpha)
+    num_v, den_v = _walter_g1_parts(nv, alpha)
+    return num_l * num_v / np.maximum(den_l * den_v * nv, TINY)
+
+
+@formula
+def gv_smith_correlated_beckmann_walter(nl, nv, alpha):
+    """``G / (N·V)`` of isotropic Beckmann with height-correlated Smith masking and Walter et al.'s rational
+    G1: with ``Λ = den/num − 1``, ``G = numL numV / (denL numV + denV numL − numL numV)``, one division
+    (tested against the Λ composition to 1e-13). Guard: the denominator is floored at TINY."""
+    num_l, den_l = _walter_g1_parts(nl, alpha)
+    num_v, den_v = _walter_g1_parts(nv, alpha)
+    return num_l * num_v / np.maximum((den_l * num_v + den_v * num_l - num_l * num_v) * nv, TINY)
+
+
+@formula
 def g1_from_lambda(lam):
     """``G1 = 1 / (1 + Λ)`` (Smith 1967)."""
     return 1.0 / (1.0 + lam)
