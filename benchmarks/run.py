@@ -787,6 +787,20 @@ def _pairs_table(rows, against: str | None) -> list[str]:
     return out + [""]
 
 
+def _mitsuba_block(part: dict, intro: str, against: str, tail: str) -> list[str]:
+    """Markdown of one more comparison with Mitsuba on the GGX section's pairs: ``intro``, the table against
+    ``against``, the channel-0 means and ``tail`` (or why Mitsuba was skipped)."""
+    out = ["", intro, ""]
+    has_mi = "seconds" in part["mitsuba"]
+    out += _pairs_table(part["rows"], against if has_mi else None)
+    if has_mi:
+        out.append(f"Mean of channel 0: Mitsuba {part['mitsuba']['mean_eval']:.6f}, shadelab (NumPy, f64) "
+                   f"{part['mean_fcos']:.6f}. {tail}")
+    else:
+        out.append(f"Mitsuba skipped: {part['mitsuba']['skipped']}")
+    return out
+
+
 def report(env, res, quick) -> str:
     L = []
     add = L.append
@@ -891,31 +905,17 @@ def report(env, res, quick) -> str:
                   "≈ 1e-7, which the unnormalised evaluation keeps).")
     bk = gg.get("beckmann") if gg else None
     if bk:
-        add("")
-        add(f"Beckmann and Cook–Torrance on the same pairs (alpha = m = {gg['alpha']}; Beckmann: Smith separable "
-            "with Walter et al. 2007's rational G1, as Mitsuba's, F = 1):")
-        add("")
-        has_mi = "seconds" in bk["mitsuba"]
-        L += _pairs_table(bk["rows"], "Mitsuba's Beckmann" if has_mi else None)
-        if has_mi:
-            add(f"Mean of channel 0: Mitsuba {bk['mitsuba']['mean_eval']:.6f}, shadelab (NumPy, f64) "
-                f"{bk['mean_fcos']:.6f}. Cook–Torrance has other terms: its ratio is a cost comparison only.")
-        else:
-            add(f"Mitsuba skipped: {bk['mitsuba']['skipped']}")
+        L += _mitsuba_block(
+            bk, f"Beckmann and Cook–Torrance on the same pairs (alpha = m = {gg['alpha']}; Beckmann: Smith separable "
+            "with Walter et al. 2007's rational G1, as Mitsuba's, F = 1):", "Mitsuba's Beckmann",
+            "Cook–Torrance has other terms: its ratio is a cost comparison only.")
     cd = gg.get("conductor") if gg else None
     if cd:
-        add("")
-        add(f"The same GGX with an RGB conductor's Fresnel term (eta = {CONDUCTOR['eta']}, k = {CONDUCTOR['k']}) on "
-            "both sides. With F = 1 above, Mitsuba's result is one value for the three channels (one array "
-            "written, a third of shadelab's output traffic); here both compute and write three channels:")
-        add("")
-        has_mi = "seconds" in cd["mitsuba"]
-        L += _pairs_table(cd["rows"], "Mitsuba's conductor" if has_mi else None)
-        if has_mi:
-            add(f"Mean of channel 0: Mitsuba {cd['mitsuba']['mean_eval']:.6f}, shadelab (NumPy, f64) "
-                f"{cd['mean_fcos']:.6f}; medians over {len(cd['mitsuba']['round_seconds'])} rounds as above.")
-        else:
-            add(f"Mitsuba skipped: {cd['mitsuba']['skipped']}")
+        L += _mitsuba_block(
+            cd, f"The same GGX with an RGB conductor's Fresnel term (eta = {CONDUCTOR['eta']}, k = {CONDUCTOR['k']}) "
+            "on both sides. With F = 1 above, Mitsuba's result is one value for the three channels (one array "
+            "written, a third of shadelab's output traffic); here both compute and write three channels:",
+            "Mitsuba's conductor", "Medians over the rounds as above.")
     pw = res.get("powers")
     if pw:
         w, h = pw["size"]
