@@ -448,6 +448,39 @@ def test_object_maps_are_the_masked_comparison_without_its_other_metrics():
     whole = im.compare_images(ref, test, mask=mask)
     assert np.mean(fmap[mask]) == whole["flip"]
     assert np.mean(demap[mask]) == whole["delta_e_ciede2000"]
-    np.testing.assert_array_equal(demap, im.delta_e_ciede2000_map(ref, test, white=ref[mask].max()))
+    # the maps cover the mask's box widened by FLIP's margin: here rows 0..41 (all), columns 0..56
+    box = np.zeros((40, 60), bool)
+    box[:, :45 + im.FLIP_MARGIN] = True
+    np.testing.assert_array_equal(demap[box], im.delta_e_ciede2000_map(ref, test, white=ref[mask].max())[box])
+    assert np.isnan(demap[~box]).all() and np.isnan(fmap[~box]).all() and not np.isnan(fmap[box]).any()
     with pytest.raises(ShadelabError, match="select a pixel"):
         im.object_maps(ref, test, np.zeros((40, 60), bool))
+
+
+def test_object_maps_on_the_box_equal_flip_on_the_whole_frame():
+    # after its first comparison (the whole frame), ObjectMaps evaluates FLIP on the mask's box with the
+    # whole frame's exposure range: inside the mask, bit for bit the whole frame's map (flip_evaluator)
+    rng = np.random.default_rng(3)
+    h, w = 120, 200
+    y, x = np.mgrid[0:h, 0:w]
+    ref = 0.05 + 0.02 * rng.random((h, w, 3))  # a dim, noisy background
+    mask = np.zeros((h, w), bool)
+    for cy, cx, r in ((40, 60, 18), (70, 130, 25)):
+        disc = (y - cy) ** 2 + (x - cx) ** 2 < r * r
+        mask |= disc
+        glint = 8.0 * np.exp(-((y[disc] - cy + 5) ** 2 + (x[disc] - cx) ** 2) / 20.0)
+        ref[disc] = rng.uniform(0.2, 0.6, 3) + glint[:, None]
+    maps = im.ObjectMaps(ref, mask)
+    for k in range(3):
+        test = ref * rng.uniform(0.85, 1.15, ref.shape) + 0.01 * k
+        fmap, demap = maps(test)
+        emap = flip_evaluator.evaluate(ref.astype(np.float32), test.astype(np.float32), "HDR",
+                                       applyMagma=False)[0][..., 0]
+        np.testing.assert_array_equal(fmap[mask], emap[mask])
+        np.testing.assert_array_equal(demap[mask], im.delta_e_ciede2000_map(ref, test, white=ref[mask].max())[mask])
+    # a narrower margin than FLIP's filters would not give the same values
+    ys, xs = np.nonzero(mask)
+    narrow = (slice(ys.min() - 6, ys.max() + 7), slice(xs.min() - 6, xs.max() + 7))
+    _, _, used = flip_evaluator.evaluate(ref.astype(np.float32), test.astype(np.float32), "HDR", applyMagma=False)
+    near = im.flip_map(ref[narrow], test[narrow], exposure_range=(used["startExposure"], used["stopExposure"]))
+    assert np.abs(near[mask[narrow]] - emap[mask]).max() > 1e-4

@@ -468,7 +468,8 @@ _FLIP_TONEMAPPERS = ("aces", "hable", "reinhard")
 
 
 def _flip_eval(image_true, image_test, dynamic_range, white, ppd, tonemapper, exposure_range):
-    """(error map (H, W) float64, mean) from flip_evaluator, with every input checked first.
+    """(error map (H, W) float64, mean, the parameters FLIP used) from flip_evaluator, with every input
+    checked first.
 
     flip_evaluator ends the Python process (``sys.exit``/``exit``) on a bad option or an all-black
     HDR reference, so all of those are turned into ShadelabError here, before the call.
@@ -499,7 +500,7 @@ def _flip_eval(image_true, image_test, dynamic_range, white, ppd, tonemapper, ex
         ref, tst, srgb = display_encode(true, white=w), display_encode(test, white=w), True
     else:
         raise ShadelabError(f"unknown dynamic_range {dynamic_range!r}; use 'hdr' or 'ldr'")
-    err, mean, _ = flip_evaluator.evaluate(
+    err, mean, used = flip_evaluator.evaluate(
         np.ascontiguousarray(ref, dtype=np.float32),
         np.ascontiguousarray(tst, dtype=np.float32),
         mode.upper(),
@@ -508,7 +509,7 @@ def _flip_eval(image_true, image_test, dynamic_range, white, ppd, tonemapper, ex
         computeMeanError=True,
         parameters=params,
     )
-    return np.asarray(err, dtype=np.float64)[..., 0], float(mean)
+    return np.asarray(err, dtype=np.float64)[..., 0], float(mean), used
 
 
 def flip(
@@ -784,7 +785,7 @@ def compare_images(
     true, test = _check_pair(image_true, image_test, nonnegative=True)
     if mask is not None:
         return _compare_masked(true, test, mask, white, luminance_scale, return_flip_map)
-    fmap, fmean = _flip_eval(true, test, "hdr", None, None, "aces", None)
+    fmap, fmean, _ = _flip_eval(true, test, "hdr", None, None, "aces", None)
     metrics = {
         "rmse": rmse(true, test),
         "psnr": psnr(true, test, data_range=white),
@@ -796,17 +797,59 @@ def compare_images(
     return (metrics, fmap) if return_flip_map else metrics
 
 
+#: the margin (pixels) around a mask's bounding box within which every pixel of HDR-FLIP's map inside the
+#: mask is decided, at FLIP's default 67 pixels per degree: its colour (CSF) filters reach
+#: ⌈3·√(0.04/(2π²))·ppd⌉ = 10 pixels and its edge and point filters ⌈3·0.5·0.082·ppd⌉ = 9 [Andersson2020]
+#: (§§ 3–4); two pixels more for safety. FLIP on the box then equals FLIP on the whole frame inside the
+#: mask, given the whole frame's exposure range (test_image_metrics checks it to the bit)
+FLIP_MARGIN = 12
+
+
+class ObjectMaps:
+    """The per-pixel HDR-FLIP and CIEDE2000 maps of test renders against one reference, over an object
+    mask: the two maps whose means over the mask are the ``flip`` and ``delta_e_ciede2000`` of
+    :func:`compare_images` with that mask (white level: the reference's maximum over the mask), for means
+    and percentiles over the objects, as the report's comparisons take them.
+
+    Both maps are computed on the mask's bounding box widened by :data:`FLIP_MARGIN` only, the same
+    values inside the mask as on the whole frame, and are NaN outside that box. HDR-FLIP's exposure
+    range depends on the whole reference (its maximum and median luminance): the first comparison runs on
+    the whole frame and keeps the range FLIP chose, the next ones run on the box with it.
+    ``maps = ObjectMaps(reference, mask); fmap, de = maps(test)``.
+    """
+
+    def __init__(self, image_true: ArrayLike, mask: ArrayLike):
+        true, _ = _check_pair(image_true, image_true, nonnegative=True)
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != true.shape[:2] or not m.any():
+            raise ShadelabError(f"mask must have the images' shape {true.shape[:2]} and select a pixel")
+        ys, xs = np.nonzero(m)
+        self._true, self._mask = true, m
+        self._box = (slice(max(0, ys.min() - FLIP_MARGIN), ys.max() + 1 + FLIP_MARGIN),
+                     slice(max(0, xs.min() - FLIP_MARGIN), xs.max() + 1 + FLIP_MARGIN))
+        self._white = _white_level(true[m][None], None)
+        self._exposures: tuple[float, float] | None = None
+
+    def __call__(self, image_test: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(flip_map, delta_e_map)`` of ``image_test``, each (H, W), NaN outside the mask's box."""
+        true, test = _check_pair(self._true, image_test, nonnegative=True)
+        box = self._box
+        fmap = np.full(true.shape[:2], np.nan)
+        if self._exposures is None:
+            whole, _, used = _flip_eval(true, test, "hdr", None, None, "aces", None)
+            self._exposures = (used["startExposure"], used["stopExposure"])
+            fmap[box] = whole[box]
+        else:
+            fmap[box] = _flip_eval(true[box], test[box], "hdr", None, None, "aces", self._exposures)[0]
+        de = np.full(true.shape[:2], np.nan)
+        de[box] = delta_e_ciede2000_map(true[box], test[box], white=self._white)
+        return fmap, de
+
+
 def object_maps(image_true: ArrayLike, image_test: ArrayLike, mask: ArrayLike) -> tuple[NDArray, NDArray]:
-    """The per-pixel HDR-FLIP map and CIEDE2000 map of a test render against a reference, white level the
-    reference's maximum over ``mask`` (the objects compared): the two maps whose means over the mask are
-    the ``flip`` and ``delta_e_ciede2000`` of :func:`compare_images` with that mask, without its other
-    metrics (for means and percentiles over the objects, as the report's comparisons take them)."""
-    true, test = _check_pair(image_true, image_test, nonnegative=True)
-    m = np.asarray(mask, dtype=bool)
-    if m.shape != true.shape[:2] or not m.any():
-        raise ShadelabError(f"mask must have the images' shape {true.shape[:2]} and select a pixel")
-    fmap, _ = _flip_eval(true, test, "hdr", None, None, "aces", None)
-    return fmap, delta_e_ciede2000_map(true, test, white=_white_level(true[m][None], None))
+    """The per-pixel HDR-FLIP and CIEDE2000 maps of one test render against a reference over ``mask``
+    (:class:`ObjectMaps`; several tests against one reference: use that class, which is faster)."""
+    return ObjectMaps(image_true, mask)(image_test)
 
 
 def _compare_masked(true, test, mask, white, luminance_scale, return_flip_map):
@@ -817,7 +860,7 @@ def _compare_masked(true, test, mask, white, luminance_scale, return_flip_map):
         raise ShadelabError("mask selects no pixel")
     if white is None:
         white = _white_level(true[m][None], None)
-    fmap, _ = _flip_eval(true, test, "hdr", None, None, "aces", None)
+    fmap = _flip_eval(true, test, "hdr", None, None, "aces", None)[0]
     mse = float(np.mean((true[m] - test[m]) ** 2))
     peak = _white_level(true, white, name="data_range")
     metrics = {

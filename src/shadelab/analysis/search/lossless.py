@@ -211,14 +211,15 @@ def image_evidence(forms: Sequence[Candidate], *, width: int = 320, height: int 
         mask = object_mask(gbuf, scene)
         if not mask.any():
             raise ShadelabError(f"scene {name!r}: no object pixel at {width}×{height}")
-        prepared.append((name, scene, labels, gbuf, mask, _shade(gbuf, scene, "pow")))
+        ref = _shade(gbuf, scene, "pow")
+        prepared.append((name, scene, labels, gbuf, mask, ref, im.ObjectMaps(ref, mask)))
     temp = {f"_lossless_{next(_TEMP_IDS)}": c.fn for c in forms}
     rows, total, done = [], len(temp) * len(prepared), 0
     with _TemporaryPowers(temp):
         for key, c in zip(temp, forms, strict=True):
-            for name, scene, labels, gbuf, mask, ref in prepared:
+            for name, scene, labels, gbuf, mask, ref, maps in prepared:
                 img = _shade(gbuf, scene, key)
-                fmap, demap = im.object_maps(ref, img, mask)
+                fmap, demap = maps(img)
                 per_object = {k: float(fmap[gbuf.material_id == gbuf.materials.index(k)].mean())
                               for k in labels if (gbuf.material_id == gbuf.materials.index(k)).any()}
                 worst = max(per_object, key=per_object.get)  # ties (all 0: identical renders) go to the first

@@ -253,10 +253,11 @@ def _realism_setup(ctx):
         g = _gbuffer(ctx, min(ctx.width, REALISM_WIDTH))
         keys = _specular_materials(ctx.scene)
         mask = np.isin(g.material_id, [g.materials.index(k) for k in keys])
-        # the crop: the objects' bounding box and a margin of 8 pixels (FLIP's filters see past the
-        # edges); FLIP, the slowest metric, then runs on the objects' region only
+        # the crop: the objects' bounding box and FLIP's margin (its filters see that far past the
+        # objects' edges); the comparison is made on the objects' region, FLIP's exposures chosen from it
         ys, xs = np.nonzero(mask)
-        crop = (slice(max(0, ys.min() - 8), ys.max() + 9), slice(max(0, xs.min() - 8), xs.max() + 9))
+        e = image_metrics.FLIP_MARGIN
+        crop = (slice(max(0, ys.min() - e), ys.max() + 1 + e), slice(max(0, xs.min() - e), xs.max() + 1 + e))
         ctx.cache["realism_setup"] = (g, mask, crop)
     return ctx.cache["realism_setup"]
 
@@ -277,10 +278,11 @@ def realism_images(ctx, assignment, fits) -> tuple[np.ndarray, dict[str, np.ndar
     return reference, renders
 
 
-def realism_scores(reference, image, mask, object_masks) -> tuple[dict, np.ndarray]:
+def realism_scores(maps, image, mask, object_masks) -> tuple[dict, np.ndarray]:
     """Mean and 99th percentile of HDR-FLIP and ΔE2000 over ``mask``, the mean FLIP per object mask,
-    and the FLIP map (white level: the reference's maximum over the mask)."""
-    fmap, de = image_metrics.object_maps(reference, image, mask)
+    and the FLIP map, against the reference of ``maps`` (:class:`~shadelab.analysis.image_metrics.ObjectMaps`
+    of ``mask``; white level: the reference's maximum over the mask)."""
+    fmap, de = maps(image)
     out = {"flip": float(np.mean(fmap[mask])), "flip_p99": float(np.percentile(fmap[mask], 99)),
            "delta_e": float(np.mean(de[mask])), "delta_e_p99": float(np.percentile(de[mask], 99)),
            "objects": {k: float(fmap[om].mean()) for k, om in object_masks.items()}}
@@ -314,9 +316,9 @@ def _realism(ctx) -> dict:
         g, mask, crop = _realism_setup(ctx)
         reference, renders = realism_images(ctx, assignment, fits)
         objects = {k: (g.material_id == g.materials.index(k))[crop] for k in assignment}
-        results = []
+        results, maps = [], image_metrics.ObjectMaps(reference[crop], mask[crop])
         for label, img in renders.items():
-            sc, fmap = realism_scores(reference[crop], img[crop], mask[crop], objects)
+            sc, fmap = realism_scores(maps, img[crop], mask[crop], objects)
             sc["brdf"] = float(np.mean([fits[label][m][f"err_{fits[label][m]['loss']}"] for m in assignment.values()]))
             results.append((label, sc, fmap))
         results.sort(key=lambda r: r[1]["flip"])
