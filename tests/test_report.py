@@ -171,44 +171,74 @@ def test_cached_supersampled_pictures_are_render_itself(tmp_path):
     assert len([k for k in ctx.cache if k[0] == "supersampled"]) == 1  # cast once for both models
 
 
+#: the forked child of the report, started in a fresh interpreter that has not run Numba's threads (this
+#: test process may have, and then cannot fork one), its answers pickled to ``FOLDER/forked.pickle``
+_FORK_SCRIPT = """
+import pickle, sys
+from pathlib import Path
+from shadelab.surfaces.report import side
+folder = Path(sys.argv[1])
+assert side._fork_safe()
+child = side.start(None, None, folder / "forked", True)
+assert isinstance(child._proc, side._Forked)
+got = {"realism": child.value("realism"), **{key: child.take(key) for key in side.SIDE_STAGES}}
+child.close()
+(folder / "forked.pickle").write_bytes(pickle.dumps(got))
+"""
+
+
 def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
     """The side stages drawn by the second process (the report's default) give the sections the stage
-    gives in this process; a child that fails gives no answer and the report runs the stage itself."""
+    gives in this process, whether the child is a fork or a fresh interpreter; a child that fails gives
+    no answer and the report runs the stage itself."""
+    import pickle
+    import subprocess
+    import sys
+
     from shadelab.render import default_scene
     from shadelab.surfaces.report import side, stages
     from shadelab.surfaces.report.document import Context, Section
 
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("one CPU: the report runs every stage itself")
-    child = side.start(None, tmp_path / "child", quick=True)
-    assert child.running
+    spawned = side.start(None, None, tmp_path / "spawned", quick=True, fork=False)
+    assert spawned.running and isinstance(spawned._proc, subprocess.Popen)
+    forker = subprocess.Popen([sys.executable, "-c", _FORK_SCRIPT, str(tmp_path)])
     here = Context(default_scene(), tmp_path / "here", quick=True)
+    mine = {}
     for key in side.SIDE_STAGES:
-        got = child.take(key)
-        assert got is not None, key
-        section, _cache, (wall, cpu) = got
-        mine = Section(key, section.title)
-        getattr(stages, key)(here, mine)
-        assert [(b.kind, b.caption, b.columns, b.rows, b.src) for b in section.blocks] == \
-               [(b.kind, b.caption, b.columns, b.rows, b.src) for b in mine.blocks]
-        for b in section.blocks:
-            if b.kind == "figure":
-                assert (tmp_path / "child" / b.src).stat().st_size > 500
-        assert wall > 0 and cpu > 0
-    assert child.take("gallery") is None  # not a side stage
-    # the realism comparison the findings quote: the same renders and scores as computed here
-    got = child.value("realism")
-    assert got is not None
-    theirs, (wall, cpu) = got
+        mine[key] = Section(key, dict((k, t) for k, t, _ in stages.STAGES)[key])
+        getattr(stages, key)(here, mine[key])
     ours = stages._realism(here)
-    assert wall > 0 and [(label, sc) for label, sc, _ in theirs["results"]] == \
-           [(label, sc) for label, sc, _ in ours["results"]]
-    for label, img in ours["renders"].items():
-        np.testing.assert_array_equal(theirs["renders"][label], img)
-    assert child.value("gallery") is None  # not a side value
-    broken = side.start(tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True)
+    assert forker.wait(timeout=300) == 0
+    forked = pickle.loads((tmp_path / "forked.pickle").read_bytes())
+    children = {"spawned": (spawned.take, spawned.value), "forked": (forked.get, forked.get)}
+    for name, (take, value) in children.items():
+        for key in side.SIDE_STAGES:
+            got = take(key)
+            assert got is not None, (name, key)
+            section, _cache, (wall, cpu) = got
+            assert [(b.kind, b.caption, b.columns, b.rows, b.src) for b in section.blocks] == \
+                   [(b.kind, b.caption, b.columns, b.rows, b.src) for b in mine[key].blocks]
+            for b in section.blocks:
+                if b.kind == "figure":
+                    assert (tmp_path / name / b.src).stat().st_size > 500
+            assert wall > 0 and cpu > 0
+        # the realism comparison the findings quote: the same renders and scores as computed here
+        got = value("realism")
+        assert got is not None, name
+        theirs, (wall, cpu) = got
+        assert wall > 0 and [(label, sc) for label, sc, _ in theirs["results"]] == \
+               [(label, sc) for label, sc, _ in ours["results"]]
+        for label, img in ours["renders"].items():
+            np.testing.assert_array_equal(theirs["renders"][label], img)
+    assert spawned.take("gallery") is None and spawned.value("gallery") is None  # not a side stage or value
+    spawned.close()
+    broken = side.start(None, tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True, fork=False)
     assert broken.take("lobes") is None and broken.value("realism") is None
     assert side.Side(None).take("lobes") is None
+    # a scene object alone cannot be given to a fresh interpreter: no child, the report runs the stages
+    assert not side.start(default_scene(), None, tmp_path / "child", quick=True, fork=False).running
 
 
 def test_prepare_compiles_the_kernels_of_the_report_and_writes_nothing(tmp_path, monkeypatch, capsys):

@@ -18,7 +18,7 @@ import jinja2
 
 from shadelab.surfaces.files import output_folder, write_text
 from shadelab.surfaces.report.document import Context, Section
-from shadelab.surfaces.report.stages import STAGES
+from shadelab.surfaces.report.stages import FINDINGS_WORK, STAGES
 
 
 def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
@@ -26,10 +26,11 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                  scene_file=None) -> Path:
     """Run every stage on ``scene`` (default: the built-in scene) and write ``out_dir/index.html``.
 
-    ``scene_file``: the TOML file ``scene`` was loaded from, unchanged (the CLI passes it). With the
-    built-in scene or a ``scene_file``, the stages that depend on no other
-    (:data:`shadelab.surfaces.report.side.SIDE_STAGES`) run in a second process beside the others
-    (:mod:`shadelab.surfaces.report.side`); a scene object alone cannot be given to another process.
+    ``scene_file``: the TOML file ``scene`` was loaded from, unchanged (the CLI passes it). The stages
+    that depend on no other (:data:`shadelab.surfaces.report.side.SIDE_STAGES`) run in a second process
+    beside the others (:mod:`shadelab.surfaces.report.side`): a fork of this one, or, where a fork is not
+    safe, a fresh interpreter, which needs the built-in scene or ``scene_file`` (a scene object alone
+    cannot be given to another interpreter: the report then runs those stages itself).
 
     ``out_dir`` follows the output-folder rules of :func:`shadelab.surfaces.files.output_folder`: it is
     checked before the first stage, the report is written into a fresh folder and moved into place when
@@ -38,15 +39,15 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
     from shadelab.render import default_scene
     from shadelab.surfaces.report import side
 
-    rebuildable = scene is None or scene_file is not None
+    builtin = scene is None
     scene = scene or default_scene()
     start = time.perf_counter()
     with output_folder(Path(out_dir), command="analyze", force=force) as folder:
         ctx = Context(scene, folder, quick)
-        # the second process starts at once, at a lower priority: the first stage (the findings) uses
-        # both cores for part of its time (compiled renders, image metrics), and the child takes what
-        # it leaves; the stages after it are single-threaded
-        beside = side.start(scene_file, folder, quick) if rebuildable else side.Side(None)
+        # the second process starts at once, at a lower priority: the first work (the kernels' compilation
+        # on a cold cache, the findings' search and image evidence) uses both cores for part of its time,
+        # and the child takes what it leaves; the stages after it are single-threaded
+        beside = side.start(None if builtin else scene, scene_file, folder, quick)
 
         def from_side(key):
             got = beside.value(key)
@@ -60,6 +61,11 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
         ctx.from_side = from_side
         sections = {}
         stages = STAGES
+        # the findings summarise the other stages and quote the realism comparison of the second process:
+        # they are shown first and run last (before the methods, which list every stage's time), after
+        # their own search and image evidence, which run first (FINDINGS_WORK) while the child computes it
+        order = [st for st in stages if st[0] not in ("findings", "methods")] + \
+                [st for st in stages if st[0] in ("findings", "methods")]
 
         def run(key, title, stage):
             section = Section(key, title)
@@ -69,11 +75,12 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
             # grows with the load, the CPU time much less
             ctx.cache.setdefault("stage_seconds", []).append(
                 (title, time.perf_counter() - t0, time.process_time() - c0))
-            sections[key] = section
+            if key != "findings_work":
+                sections[key] = section
 
         # the side stages are taken from the second process before the first stage after the last of
-        # them (the methods, which lists every stage's time), or at the end
-        last_side = max((i for i, (key, _, _) in enumerate(stages) if key in side.SIDE_STAGES), default=-1)
+        # them (the findings, which quote them), or at the end
+        last_side = max((i for i, (key, _, _) in enumerate(order) if key in side.SIDE_STAGES), default=-1)
 
         def take_side():
             for key, title, stage in stages:
@@ -88,9 +95,12 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                     sections[key] = section
 
         try:
-            for i, (key, title, stage) in enumerate(stages):
+            if progress:
+                progress(FINDINGS_WORK[0], 0.0)
+            run("findings_work", *FINDINGS_WORK)
+            for i, (key, title, stage) in enumerate(order):
                 if progress:
-                    progress(title, i / len(stages))
+                    progress(title, (i + 1) / (len(order) + 1))
                 if key in side.SIDE_STAGES and beside.running:
                     continue  # drawn by the second process meanwhile
                 if i > last_side:

@@ -1,14 +1,15 @@
-"""Report work run beside the main process, on a second core: ``python -m shadelab.surfaces.report.side``.
+"""Report work run beside the main process, on a second core.
 
 :data:`SIDE_VALUES` (the realism comparison, which the findings quote) and :data:`SIDE_STAGES` (the
-lobes and the equivalences) depend on nothing the other stages compute: the report starts a fresh
-interpreter for them at a lower priority when it begins (:func:`start`), and takes each result when it
+lobes and the equivalences) depend on nothing the other stages compute: the report starts a child
+process for them at a lower priority when it begins (:func:`start`), and takes each result when it
 needs it (:meth:`Side.value`, :meth:`Side.take`), so they are computed on the core the main process
-leaves idle. The child gets the scene as the report does (the built-in scene, or the TOML file it
-was loaded from: a scene object itself cannot be pickled, its models hold closures), writes its
-figures into the report's folder and answers on standard output with one pickled frame per result,
-the values first, each as soon as it is done. If it cannot start or fails, the report computes what
-did not arrive itself: the same code, the same results, only later.
+leaves idle. The child is a fork of the report's process where that is safe (it then has the scene and
+the loaded modules at once), else a fresh interpreter, ``python -m shadelab.surfaces.report.side``, given
+the scene as the built-in scene or the TOML file it was loaded from (a scene object cannot be pickled,
+its models hold closures). It writes its figures into the report's folder and answers on a pipe with
+one pickled frame per result, the values first, each as soon as it is done. If it cannot start or
+fails, the report computes what did not arrive itself: the same code, the same results, only later.
 """
 
 from __future__ import annotations
@@ -99,14 +100,60 @@ def _lower_priority() -> None:
         pass
 
 
-def start(scene_file, folder: Path, quick: bool) -> Side:
-    """Start the child for the side values and stages of a report of the scene in ``scene_file`` (None: the built-in
-    scene) written to ``folder``; no child on a single CPU (it would only add its start-up)."""
+class _Forked:
+    """A forked child as :class:`Side` uses a :class:`subprocess.Popen`: its output pipe, poll and kill."""
+
+    def __init__(self, pid: int, read_fd: int):
+        self.pid, self.stdout, self._status = pid, os.fdopen(read_fd, "rb"), None
+
+    def poll(self):
+        if self._status is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid:
+                self._status = status
+        return self._status
+
+    def kill(self) -> None:
+        try:
+            os.kill(self.pid, 9)
+        except ProcessLookupError:  # ended meanwhile
+            pass
+
+    def wait(self) -> None:
+        if self._status is None:
+            self._status = os.waitpid(self.pid, 0)[1]
+        self.stdout.close()
+
+
+def _fork_safe() -> bool:
+    """Whether this process can fork the child: on Linux, while it runs one thread (a fork has only the
+    thread that forked: a pool's work would wait forever for threads it does not have) and before Numba
+    has started its threading layer (a GNU OpenMP runtime that has run ends any forked child that uses
+    it). The report's command starts the child before its first render; elsewhere, or in a process that
+    has shaded before, the child is a fresh interpreter."""
+    if not (sys.platform.startswith("linux") and hasattr(os, "fork")) or threading.active_count() > 1:
+        return False
+    mod = sys.modules.get("numba.np.ufunc.parallel")
+    return mod is None or not getattr(mod, "_is_initialized", True)
+
+
+def start(scene, scene_file, folder: Path, quick: bool, *, fork: bool = True) -> Side:
+    """Start the child for the side values and stages of a report of ``scene`` (None: the built-in scene)
+    written to ``folder``; no child on a single CPU (it would only add its start-up).
+
+    With ``fork`` and where it is safe (:func:`_fork_safe`), the child is a fork of this process: it has
+    the scene and every module this process has loaded, and starts at once. Otherwise it is a fresh
+    interpreter, given the scene as the built-in scene (``scene`` None) or its TOML file ``scene_file``;
+    a scene object alone (``scene`` given, ``scene_file`` None) then gets no child."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if cpus < 2:
         return Side(None)
     spec = {"scene_file": None if scene_file is None else str(Path(scene_file).resolve()), "folder": str(folder),
             "quick": bool(quick), "values": list(SIDE_VALUES), "stages": list(SIDE_STAGES)}
+    if fork and _fork_safe():
+        return _fork(scene, spec)
+    if scene is not None and scene_file is None:
+        return Side(None)
     try:
         proc = subprocess.Popen([sys.executable, "-m", "shadelab.surfaces.report.side"], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
@@ -117,18 +164,55 @@ def start(scene_file, folder: Path, quick: bool) -> Side:
     return Side(proc)
 
 
+def _fork(scene, spec: dict) -> Side:
+    """The child as a fork: it serves ``spec`` on a pipe and ends with ``os._exit`` (it never returns
+    into the report's code, and runs none of its exit handlers)."""
+    read_fd, write_fd = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(read_fd)
+        os.close(write_fd)
+        return Side(None)
+    if pid == 0:  # the child
+        status = 1
+        try:
+            os.close(read_fd)
+            _lower_priority()
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)  # whatever a library prints goes nowhere
+            os.dup2(devnull, 2)
+            from shadelab.render import default_scene
+
+            _serve(scene if scene is not None else default_scene(), spec, os.fdopen(write_fd, "wb"))
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_fd)
+    return Side(_Forked(pid, read_fd))
+
+
 def main() -> int:
+    """The child as a fresh interpreter: the spec on standard input, the frames on standard output."""
     _lower_priority()
     from shadelab.render import default_scene, load_scene
-    from shadelab.surfaces.report import stages
-    from shadelab.surfaces.report.document import Context, Section
 
     spec = json.loads(sys.stdin.read())
     scene = load_scene(spec["scene_file"]) if spec["scene_file"] else default_scene()
-    ctx = Context(scene, Path(spec["folder"]), spec["quick"])
     # the frames go to the parent on the original standard output; anything a library prints goes nowhere
     out = os.fdopen(os.dup(1), "wb")
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+    _serve(scene, spec, out)
+    return 0
+
+
+def _serve(scene, spec: dict, out) -> None:
+    """Compute the values and stages ``spec`` names for ``scene`` and send each to ``out`` as a pickled
+    frame ``(kind, key, payload, (wall, cpu seconds))`` as soon as it is done."""
+    from shadelab.surfaces.report import stages
+    from shadelab.surfaces.report.document import Context, Section
+
+    ctx = Context(scene, Path(spec["folder"]), spec["quick"])
 
     def send(kind, key, payload, t0, c0):
         pickle.dump((kind, key, payload, (time.perf_counter() - t0, time.process_time() - c0)), out)
@@ -144,7 +228,6 @@ def main() -> int:
             t0, c0 = time.perf_counter(), time.process_time()
             stage(ctx, section)
             send("stage", key, (section, {k: v for k, v in ctx.cache.items() if k == key}), t0, c0)
-    return 0
 
 
 if __name__ == "__main__":

@@ -708,9 +708,10 @@ def prepare_kernels(scene) -> int:
 def _precompile(ctx) -> None:
     """Start compiling the kernels of the gallery's models (every registered model on this scene) on all
     cores, in worker processes, at the report's start: with a cold kernel cache they take 1–3 s a model,
-    which the renders would otherwise compile one after another. The stages before the gallery need no
-    kernel (the realism and lossless renders shade a few thousand pixels, which :func:`shadelab.shade`
-    gives to NumPy) and run meanwhile; :func:`_compiled` waits for the workers before the first render."""
+    which the renders would otherwise compile one after another. The work before the gallery (the
+    findings' search and image evidence: renders of a few thousand pixels, which :func:`shadelab.shade`
+    gives to NumPy) needs no kernel and runs meanwhile; :func:`_compiled` waits for the workers before
+    the first render."""
     from shadelab.kernels import precompile_start
 
     ctx.cache["compiling"] = precompile_start(report_models(ctx.scene), lights=len(ctx.scene.lights))
@@ -723,11 +724,23 @@ def _compiled(ctx) -> None:
         compiling.wait()
 
 
+def findings_work(ctx, s):
+    """The report's first work: start compiling the kernels (:func:`_precompile`), then the xⁿ search and
+    its image evidence, which the findings quote (and the simplification and visually lossless stages
+    show), while the second process computes the realism comparison; it adds no section."""
+    from shadelab.surfaces.report.lossless import evidence
+
+    _precompile(ctx)
+    _search(ctx)
+    evidence(ctx)
+
+
+#: the report's first work (:func:`findings_work`): (title in the list of stage times, function)
+FINDINGS_WORK = ("Findings: the xⁿ search and its image evidence", findings_work)
+
+
 def findings(ctx, s):
     s.intro = "What this analysis found, with the numbers; each point links to its evidence below."
-    _precompile(ctx)
-    # this process's own work first (the xⁿ search and its image evidence); the realism comparison is
-    # computed by the second process meanwhile, and taken after them
     result = _search(ctx)
     from shadelab.analysis.search.lossless import JND_DELTA_E, VISIBLE_FLIP
     from shadelab.surfaces.report.lossless import evidence
