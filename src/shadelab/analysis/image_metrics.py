@@ -70,9 +70,16 @@ References
 
 from __future__ import annotations
 
+import os
 from typing import Literal
 
-import flip_evaluator
+# FLIP runs on OpenMP threads, which by default spin for a while when they wait: beside another busy
+# process (the report runs two) they burnt a third of its CPU time. Sleeping instead costs a lone FLIP
+# call nothing measurable. The runtime reads this once, when flip_evaluator loads it; a value the user set
+# stays.
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+import flip_evaluator  # noqa: E402 - after the wait policy
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from skimage import color as skcolor

@@ -264,17 +264,21 @@ def _realism_setup(ctx):
 
 def realism_images(ctx, assignment, fits) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The reference render (the scene's specular materials replaced by measured materials) and one
-    render per model label of ``fits`` with its study fit to each material, on one G-buffer."""
+    render per model label of ``fits`` with its study fit to each material, on one G-buffer.
+
+    NumPy shades them (``backend="numpy"``, the reference path): each model's fit has parameters of its
+    own, whose kernel would be compiled for a render of a few thousand pixels; and so the report's second
+    process, which computes this, loads no compiler at all."""
     from shadelab.models.measured import get_measured
 
     g, _, _ = _realism_setup(ctx)
     base = ctx.scene.materials
     ref = {**base, **{k: Material(get_measured(m), base[k].ka) for k, m in assignment.items()}}
-    reference = shade_gbuffer(g, ctx.scene, ref)
+    reference = shade_gbuffer(g, ctx.scene, ref, backend="numpy")
     renders = {}
     for label, per in fits.items():
         mats = {**base, **{k: Material(fitted_model(per[m]), base[k].ka) for k, m in assignment.items()}}
-        renders[label] = shade_gbuffer(g, ctx.scene, mats)
+        renders[label] = shade_gbuffer(g, ctx.scene, mats, backend="numpy")
     return reference, renders
 
 
