@@ -638,6 +638,37 @@ def test_eval_into_a_given_result_array():
             eval_fcos(m, N, L, V, out=bad)
 
 
+@pytest.mark.parametrize("name, kw", [("ggx", dict(alpha=0.3)), ("beckmann", dict(alpha=0.2, g1="walter")),
+                                      ("blinn", dict(n=40.0))])
+def test_one_channel_of_a_grey_model_is_channel_0_bit_for_bit(name, kw):
+    """``channels=1``: a grey model's one value a pair, shape (...,), equal to channel 0 (and so to every
+    channel) of the three-channel result bit for bit, in each layout and precision; a model with colour
+    parameters, or a wrong ``out``, is a ValueError."""
+    m = get_model(name, kd=0.3, ks=0.7, **kw)
+    L, V = _pairs(700, 5)
+    N = np.array([0.0, 0.3, 1.0]) / np.linalg.norm([0.0, 0.3, 1.0])
+    for dt, layout, fn, unit in ((np.float32, np.asfortranarray, eval_fcos, True),
+                                 (np.float32, np.ascontiguousarray, eval_fcos, False),
+                                 (np.float64, np.ascontiguousarray, eval_f, True)):
+        Lk, Vk = (layout(a.astype(dt)) for a in (L, V))
+        three = fn(m, N.astype(dt), Lk, Vk, dtype=dt, assume_unit=unit)
+        one = fn(m, N.astype(dt), Lk, Vk, dtype=dt, assume_unit=unit, channels=1)
+        assert one.shape == (700,) and one.dtype == dt
+        assert np.array_equal(one, three[:, 0]) and np.array_equal(one, three[:, 2])
+    # one normal per pair, into a given result
+    buf = np.empty(700, np.float32)
+    Nk = np.broadcast_to(N, L.shape).astype(np.float32)
+    got = eval_fcos(m, Nk, L.astype(np.float32), V.astype(np.float32), dtype=np.float32, out=buf, channels=1)
+    assert got is buf and np.array_equal(buf, eval_fcos(m, Nk, L.astype(np.float32), V.astype(np.float32),
+                                                        dtype=np.float32)[:, 1])
+    with pytest.raises(ValueError, match="out must be"):
+        eval_fcos(m, Nk, L, V, out=np.empty((700, 1)), channels=1)
+    with pytest.raises(ValueError, match="grey model"):
+        eval_fcos(_coloured(name), N, L, V, channels=1)
+    with pytest.raises(ValueError, match="channels must be"):
+        eval_fcos(m, N, L, V, channels=2)
+
+
 def test_one_shade_frame_serves_every_model(tmp_path, monkeypatch, scene):
     """The shade loops are compiled once per precision (``kernels._codegen.frame_module``) and call each
     model's formula loop as a C callback (``light_pass``): after shading with three models the frame has

@@ -53,6 +53,7 @@ docs/benchmarks.md); formulas get it once ``spec_pow_libm`` uses it.
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -112,8 +113,16 @@ def threads() -> int:
     return numba.get_num_threads()
 
 
+#: parts of a parallel call per thread (:func:`_run`): each thread takes the next part when it is done,
+#: so a thread slowed by the rest of the machine, or woken late (a pool thread's wake-up took 0.1–0.2 ms
+#: on a shared 2-core machine), takes fewer; with one range a thread the call waited for the slowest
+#: (measured there: GGX on 10⁶ pairs in alternation with Mitsuba, median ratio 0.70–0.77× → 0.86–0.88×)
+PARTS_PER_THREAD = 16
+
+
 def _run(fn, n_items: int, *args) -> None:
-    """Run ``fn(*args, a, b)`` on ``threads()`` contiguous ranges of items covering [0, n_items).
+    """Run ``fn(*args, a, b)`` over contiguous ranges of items covering [0, n_items) on ``threads()``
+    threads, :data:`PARTS_PER_THREAD` ranges a thread, each thread taking the next range when it is done.
 
     The compiled kernels release the GIL; each item (a tile of points, a direction pair) is computed
     by one thread the same way whatever the split, so results do not depend on the thread count.
@@ -122,10 +131,17 @@ def _run(fn, n_items: int, *args) -> None:
     if k == 1:
         fn(*args, 0, n_items)
         return
-    bounds = [n_items * i // k for i in range(k + 1)]
+    parts = min(n_items, k * PARTS_PER_THREAD)
+    bounds = [n_items * i // parts for i in range(parts + 1)]
+    taken = itertools.count()  # next() on it is atomic under the GIL
+
+    def work():
+        while (i := next(taken)) < parts:
+            fn(*args, bounds[i], bounds[i + 1])
+
     pool = _executor()
-    futures = [pool.submit(fn, *args, a, b) for a, b in zip(bounds[1:-1], bounds[2:], strict=True)]
-    fn(*args, bounds[0], bounds[1])  # the calling thread takes the first range
+    futures = [pool.submit(work) for _ in range(k - 1)]
+    work()  # the calling thread takes ranges too
     for f in futures:
         f.result()
 
@@ -357,12 +373,18 @@ def _soa(a, shape) -> bool:
     return a.shape == shape and len(shape) == 2 and shape[0] > 1 and a.flags.f_contiguous
 
 
-def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None) -> np.ndarray:
+def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, channels: int = 3) -> np.ndarray:
     dt = _dtype(dtype)
     N, L, V = (np.asarray(a) for a in (N, L, V))
     shape = np.broadcast_shapes(N.shape, L.shape, V.shape)
     if shape[-1:] != (3,):
         raise ValueError(f"directions must have shape (..., 3), got {shape}")
+    if channels not in (1, 3):
+        raise ValueError(f"channels must be 1 (a grey model's one value) or 3, got {channels!r}")
+    mono = channels == 1
+    if mono and not all(_grey(model)):
+        raise ValueError("channels=1 needs a grey model (every parameter the formula reads the same on the three "
+                         f"channels); {model.family.name} has colour parameters")
     # one normal for every pair (local frame, or a broadcast view): passed as (3,), not materialised
     n_uniform = N.ndim >= 1 and all(st == 0 or d == 1 for st, d in zip(N.strides[:-1], N.shape[:-1], strict=True))
     # column-major directions (component arrays) are read as they lie, and the result is column-major
@@ -378,14 +400,19 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None) -> n
     else:
         Lk, Vk = (np.ascontiguousarray(np.broadcast_to(a, shape), dtype=dt).reshape(-1) for a in (L, V))
     n = Lk.shape[0] // 3
-    if out is None:
+    if mono:
+        if out is None:
+            out = np.empty(shape[:-1], dtype=dt)
+        elif not (out.shape == shape[:-1] and out.dtype == dt and out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous {shape[:-1]} array of {np.dtype(dt)} (channels=1)")
+    elif out is None:
         out = np.empty((3, n), dtype=dt).T if soa else np.empty(shape, dtype=dt)
     elif soa and not (out.shape == (n, 3) and out.dtype == dt and out.flags.f_contiguous):
         raise ValueError(f"out must be a column-major ({n}, 3) array of {np.dtype(dt)} (the inputs are column-major)")
     elif not soa and not (out.shape == shape and out.dtype == dt and out.flags.c_contiguous):
         raise ValueError(f"out must be a C-contiguous {shape} array of {np.dtype(dt)}")
-    flat = out.T.reshape(-1) if soa else out.reshape(-1)
-    name = eval_name(n_uniform, bool(assume_unit), divide, soa) + ("_f32" if dt is np.float32 else "")
+    flat = out.reshape(-1) if mono or not soa else out.T.reshape(-1)
+    name = eval_name(n_uniform, bool(assume_unit), divide, soa, mono) + ("_f32" if dt is np.float32 else "")
     kern = getattr(kernels_for(model), name)
     params = model.param_matrix(dt)
 
@@ -396,7 +423,8 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None) -> n
     return out
 
 
-def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None) -> np.ndarray:
+def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None,
+              channels: int = 3) -> np.ndarray:
     """Compiled ``model.fcos(N, L, V)``: the cosine-weighted BRDF on direction arrays ``(..., 3)``.
 
     ``assume_unit=True``: the caller guarantees that L and V (and N, unless it is one broadcast
@@ -411,11 +439,17 @@ def eval_fcos(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, ou
 
     ``out``: an array to write the result into and return (the layout above, ``dtype``), instead of a
     new one each call (a new result's first touch of its pages costs ≈ 5 % of a 10⁶-pair evaluation).
+
+    ``channels=1``: for a grey model (every parameter its formula reads the same on the three channels,
+    so the three values are equal), the one value per pair, shape ``(...)``: a third of the result's
+    memory traffic. The values are channel 0 of the three-channel result, bit for bit; a model with
+    colour parameters raises ``ValueError``.
     """
-    return _eval(model, N, L, V, dtype, False, assume_unit, out)
+    return _eval(model, N, L, V, dtype, False, assume_unit, out, channels)
 
 
-def eval_f(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None) -> np.ndarray:
+def eval_f(model, N, L, V, dtype=np.float64, *, assume_unit: bool = False, out=None,
+           channels: int = 3) -> np.ndarray:
     """Compiled ``model.f(N, L, V)``: the BRDF (cosine excluded), 0 at and below the horizon
-    (``assume_unit`` and ``out`` as in :func:`eval_fcos`)."""
-    return _eval(model, N, L, V, dtype, True, assume_unit, out)
+    (``assume_unit``, ``out`` and ``channels`` as in :func:`eval_fcos`)."""
+    return _eval(model, N, L, V, dtype, True, assume_unit, out, channels)

@@ -414,7 +414,7 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
             return [f"{names} = normalize3{sfx}({comps})"]
         return [f"{names} = {comps}"]
 
-    def eval_kernel(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
+    def eval_kernel(n_uniform: bool, unit: bool, divide: bool, soa: bool, mono: bool) -> str:
         """One evaluation kernel: one loop over the pairs, no branch in it (see :func:`eval_name`)."""
         o1, o2 = ("S1", "S2") if soa else ("U1", "U2")
         lines = ["k = np.uint64(t)" if soa else "k = U3 * np.uint64(t)"]
@@ -426,18 +426,21 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
                 "# f = fcos / cos(theta_i); guard: undefined at and below the horizon, where f is 0",
                 f"nl = dot3{sfx}(nx, ny, nz, lx, ly, lz)",
                 f"den = np.maximum(nl, TINY{sfx})",
-                *(f"f{c} = select(nl > TINY{sfx}, f{c} / den, ZERO{sfx})" for c in range(3))]
-        lines += ["out[k] = f0", f"out[k + {o1}] = f1", f"out[k + {o2}] = f2"]
+                *(f"f{c} = select(nl > TINY{sfx}, f{c} / den, ZERO{sfx})" for c in range(1 if mono else 3))]
+        # the store's index of the loads' unsigned type (a signed one here kept the loop from vectorising)
+        one = "out[k] = f0" if soa else "out[np.uint64(t)] = f0"
+        lines += [one] if mono else ["out[k] = f0", f"out[k + {o1}] = f1", f"out[k + {o2}] = f2"]
         what = "f = fcos / N·L" if divide else "fcos"
         layout = ("components one after another (x of every pair, then y, then z)" if soa
                   else "(pairs, 3) rows")
+        result = "; the result one channel a pair (a grey model: its three are the same)" if mono else ""
         return f"""
 @njit(**_JIT{sfx})
-def {eval_name(n_uniform, unit, divide, soa)}{sfx}(N, L, V, params, out, k0, k1):
+def {eval_name(n_uniform, unit, divide, soa, mono)}{sfx}(N, L, V, params, out, k0, k1):
     \"\"\"{what} on direction pairs k0..k1-1 ({ft}); arrays flat, {layout}; N {"one vector (3,)" if n_uniform
-    else "one per pair"}{", every direction unit length already" if unit else ""}.\"\"\"
+    else "one per pair"}{", every direction unit length already" if unit else ""}{result}.\"\"\"
 {load_params}
-    S1 = np.uint64(out.shape[0] // 3)
+    S1 = np.uint64(L.shape[0] // 3)
     S2 = S1 + S1
     ux, uy, uz = normalize3{sfx}({ft}(N[0]), {ft}(N[1]), {ft}(N[2]))
     for t in range(k0, k1):
@@ -565,19 +568,20 @@ def {name}{sfx}(P, N, V, eye, use_eye, kind, lvec, lint, vis, use_vis, params, a
     return paired + single.replace(f"def shade{sfx}(", f"def shade1{sfx}(", 1)
 
 
-#: the evaluation kernels' variants (n_uniform, unit, divide, soa): one compiled function each, compiled
-#: on first use, so that a program compiles only the loops it runs (a kernel with the sixteen loops
-#: compiled them all, each with the model's formula inlined three times)
-EVAL_VARIANTS = tuple((n1, unit, divide, soa) for n1 in (False, True) for unit in (False, True)
-                      for divide in (False, True) for soa in (False, True))
+#: the evaluation kernels' variants (n_uniform, unit, divide, soa, mono): one compiled function each,
+#: compiled on first use, so that a program compiles only the loops it runs (a kernel with the sixteen
+#: loops of the first four compiled them all, each with the model's formula inlined three times)
+EVAL_VARIANTS = tuple((n1, unit, divide, soa, mono) for n1 in (False, True) for unit in (False, True)
+                      for divide in (False, True) for soa in (False, True) for mono in (False, True))
 
 
-def eval_name(n_uniform: bool, unit: bool, divide: bool, soa: bool) -> str:
+def eval_name(n_uniform: bool, unit: bool, divide: bool, soa: bool, mono: bool = False) -> str:
     """Name of an evaluation kernel (float64; the float32 one adds ``_f32``): ``eval_`` + ``fcos`` or
     ``f`` (divided by N·L) + ``_n1`` (one normal for all pairs) + ``_unit`` (unit directions, not
-    normalised) + ``_soa`` (component-major arrays: loads without shuffles)."""
+    normalised) + ``_soa`` (component-major arrays: loads without shuffles) + ``_1ch`` (one channel
+    out, for a grey model)."""
     return ("eval_" + ("f" if divide else "fcos") + ("_n1" if n_uniform else "") + ("_unit" if unit else "")
-            + ("_soa" if soa else ""))
+            + ("_soa" if soa else "") + ("_1ch" if mono else ""))
 
 
 def _module_source(family_name: str, options: dict, n_params: int, grey: tuple[bool, ...],
