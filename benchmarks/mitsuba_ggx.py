@@ -98,30 +98,26 @@ def _load_mitsuba():
     return mi, dr
 
 
-def time_mitsuba_ggx(
+def mitsuba_ggx_eval(
     n_pairs: int = 1_000_000,
     alpha: float = 0.3,
-    repeats: int = 5,
     seed: int = 0,
     eta: tuple[float, float, float] | None = None,
     k: tuple[float, float, float] | None = None,
     distribution: str = "ggx",
-) -> dict:
-    """Best-of-``repeats`` wall time of one vectorised Mitsuba GGX ``eval`` over ``n_pairs`` pairs.
+):
+    """``(call, info)``: ``call()`` runs one vectorised Mitsuba ``eval`` of the BSDF over ``n_pairs``
+    pairs, forced to completion, and returns the result; ``info`` names the versions, the variant, the
+    thread count and the plugin.
 
     ``distribution``: ``"ggx"`` or ``"beckmann"`` (Mitsuba's Smith G1 of Beckmann is Walter et al.
     2007's rational approximation). Without ``eta``/``k`` the BSDF is Mitsuba's default perfect
     reflector (F = 1, Fresnel folded away by the JIT); with both, an RGB conductor whose complex
-    Fresnel term is evaluated per channel.
-
-    Returns ``seconds`` (best), ``pairs_per_s``, ``mitsuba_version``, ``variant``, ``threads``
-    (``drjit.thread_count()``), ``llvm_version``, ``warmup_seconds`` (first call, including JIT
-    compilation or a kernel-cache load), ``all_seconds``, ``n_pairs``, ``alpha``, ``repeats`` and
-    ``mean_eval`` (mean of the red channel, a check that something was computed).
-    Raises ``MitsubaUnavailable`` when Mitsuba or its LLVM backend is missing.
+    Fresnel term is evaluated per channel. Raises ``MitsubaUnavailable`` when Mitsuba or its LLVM
+    backend is missing.
     """
-    if n_pairs < 1 or repeats < 1:
-        raise ValueError("n_pairs and repeats must be >= 1")
+    if n_pairs < 1:
+        raise ValueError("n_pairs must be >= 1")
     mi, dr = _load_mitsuba()
 
     V, L = direction_pairs(n_pairs, seed)
@@ -141,34 +137,50 @@ def time_mitsuba_ggx(
     dr.eval(si, wo)  # inputs materialised outside the timed region
     dr.sync_thread()
 
-    def one_call():
-        t0 = time.perf_counter()
+    def call():
         value = bsdf.eval(ctx, si, wo)
         dr.eval(value)
         dr.sync_thread()
+        return value
+
+    llvm = dr.detail.llvm_version() if hasattr(dr.detail, "llvm_version") else None
+    info = {"mitsuba_version": mi.__version__, "drjit_version": dr.__version__, "variant": VARIANT,
+            "threads": int(dr.thread_count()), "llvm_version": ".".join(map(str, llvm)) if llvm else None,
+            "n_pairs": n_pairs, "alpha": alpha, "plugin": plugin}
+    return call, info
+
+
+def time_mitsuba_ggx(
+    n_pairs: int = 1_000_000,
+    alpha: float = 0.3,
+    repeats: int = 5,
+    seed: int = 0,
+    eta: tuple[float, float, float] | None = None,
+    k: tuple[float, float, float] | None = None,
+    distribution: str = "ggx",
+) -> dict:
+    """Best-of-``repeats`` wall time of one vectorised Mitsuba ``eval`` (:func:`mitsuba_ggx_eval`).
+
+    Returns ``seconds`` (best), ``pairs_per_s``, ``warmup_seconds`` (first call, including JIT
+    compilation or a kernel-cache load), ``all_seconds``, ``repeats`` and ``mean_eval`` (mean of the red
+    channel, a check that something was computed), with the ``info`` of :func:`mitsuba_ggx_eval`.
+    Raises ``MitsubaUnavailable`` when Mitsuba or its LLVM backend is missing.
+    """
+    if repeats < 1:
+        raise ValueError("repeats must be >= 1")
+    call, info = mitsuba_ggx_eval(n_pairs, alpha, seed, eta, k, distribution)
+
+    def one_call():
+        t0 = time.perf_counter()
+        value = call()
         return time.perf_counter() - t0, value
 
     warmup, value = one_call()
     mean_eval = float(np.asarray(value[0], dtype=np.float64).mean())
     times = [one_call()[0] for _ in range(repeats)]
     best = min(times)
-    llvm = dr.detail.llvm_version() if hasattr(dr.detail, "llvm_version") else None
-    return {
-        "seconds": best,
-        "pairs_per_s": n_pairs / best,
-        "mitsuba_version": mi.__version__,
-        "drjit_version": dr.__version__,
-        "variant": VARIANT,
-        "threads": int(dr.thread_count()),
-        "llvm_version": ".".join(map(str, llvm)) if llvm else None,
-        "warmup_seconds": warmup,
-        "all_seconds": times,
-        "n_pairs": n_pairs,
-        "alpha": alpha,
-        "repeats": repeats,
-        "plugin": plugin,
-        "mean_eval": mean_eval,
-    }
+    return {**info, "seconds": best, "pairs_per_s": n_pairs / best, "warmup_seconds": warmup,
+            "all_seconds": times, "repeats": repeats, "mean_eval": mean_eval}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -360,7 +360,64 @@ def _mitsuba(n_pairs, repeats, alpha, distribution="ggx", conductor=False):
 MITSUBA_ROUNDS = 5
 
 
-def _against_mitsuba(cases: dict, mitsuba, repeats: int, n_pairs: int, label: str):
+#: alternations of (Mitsuba, every shadelab case) in one process, each the best of 3 calls: the ratio is
+#: the median over the alternations of Mitsuba's time / the case's, measured milliseconds apart (on a
+#: shared machine one round of the subprocess method's seconds-apart runs read 0.35× to 2.4×)
+ALTERNATIONS = 30
+#: the pause before each contender's calls in an alternation: Dr.Jit's worker threads spin for a few
+#: milliseconds after a call (2 × 10 ms of CPU in the 200 ms after one), which slowed the next
+#: contender's two threads (measured: shadelab's median 3.3 ms right after Mitsuba, 2.2 ms 2 ms later)
+PAUSE_S = 0.03
+
+
+def _against_mitsuba(cases: dict, spec: dict, repeats: int, n_pairs: int, label: str):
+    """Rows of ``cases`` against Mitsuba's ``eval`` of ``spec`` (``alpha``, and ``distribution`` or
+    ``conductor``, as :func:`_mitsuba` takes them): each case's best time and ``vs_mitsuba``, the median of
+    the per-alternation ratios (:data:`ALTERNATIONS` alternations in this process, where Mitsuba imports
+    here; else :data:`MITSUBA_ROUNDS` rounds of a Mitsuba subprocess, :func:`_against_mitsuba_rounds`).
+    Returns the rows and Mitsuba's result (``method`` says which)."""
+    from benchmarks.mitsuba_ggx import MitsubaUnavailable, mitsuba_ggx_eval
+
+    best_of(cases, 1)  # every shadelab kernel compiled before Mitsuba loads its own LLVM
+    fresnel = CONDUCTOR if spec.get("conductor") else {}
+    try:
+        call, info = mitsuba_ggx_eval(n_pairs, spec["alpha"], distribution=spec.get("distribution", "ggx"),
+                                      **fresnel)
+    except MitsubaUnavailable:
+        return _against_mitsuba_rounds(cases, lambda: _mitsuba(n_pairs, repeats, spec["alpha"],
+                                                               spec.get("distribution", "ggx"),
+                                                               spec.get("conductor", False)),
+                                       repeats, n_pairs, label)
+    t0 = time.perf_counter()
+    value = call()  # the trace and JIT compilation (or a load from Dr.Jit's kernel cache)
+    warmup = time.perf_counter() - t0
+    mean_eval = float(np.asarray(value[0], dtype=np.float64).mean())
+    contenders = {"Mitsuba": call, **cases}
+    times = {k: [] for k in contenders}
+    for _ in range(ALTERNATIONS):
+        for k, fn in contenders.items():
+            time.sleep(PAUSE_S)
+            t = np.inf
+            for _ in range(3):
+                t0 = time.perf_counter()
+                fn()
+                t = min(t, time.perf_counter() - t0)
+            times[k].append(t)
+    tm = np.array(times.pop("Mitsuba"))
+    rows = []
+    for k, ts in times.items():
+        r = tm / np.array(ts)
+        rows.append({"case": k, "seconds": min(ts), "mpairs_s": n_pairs / min(ts) / 1e6,
+                     "vs_mitsuba": float(np.median(r)), "quartiles": (float(np.percentile(r, 25)),
+                                                                      float(np.percentile(r, 75)))})
+    mi = {**info, "seconds": float(tm.min()), "median_seconds": float(np.median(tm)), "warmup_seconds": warmup,
+          "mean_eval": mean_eval, "python": "this Python", "method": "alternating"}
+    rows.append({"case": label.format(**mi), "seconds": mi["seconds"], "mpairs_s": n_pairs / mi["seconds"] / 1e6,
+                 "vs_mitsuba": 1.0})
+    return rows, mi
+
+
+def _against_mitsuba_rounds(cases: dict, mitsuba, repeats: int, n_pairs: int, label: str):
     """Rows of ``cases`` against ``mitsuba()`` (a :func:`_mitsuba` result) over :data:`MITSUBA_ROUNDS`
     rounds: each case's best time over all rounds, and ``vs_mitsuba``, the median over rounds of Mitsuba's
     best / the case's best of that round (shadelab measured before and after Mitsuba in each round).
@@ -384,6 +441,7 @@ def _against_mitsuba(cases: dict, mitsuba, repeats: int, n_pairs: int, label: st
     rows = [{"case": k, "seconds": v, "mpairs_s": n_pairs / v / 1e6} for k, v in best.items()]
     if "seconds" in mi:
         mi["round_seconds"] = mi_rounds
+        mi["method"] = "rounds"
         for r in rows:
             r["vs_mitsuba"] = float(np.median(ratios[r["case"]]))
             r["round_ratios"] = ratios[r["case"]]
@@ -428,7 +486,7 @@ def bench_ggx(n_pairs, repeats):
                                                                  assume_unit=True),
         "shadelab eval_fcos f64": lambda: eval_fcos(m, N64, L64, V64, dtype=np.float64),
     }
-    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha), repeats, n_pairs,
+    rows, mi = _against_mitsuba(cases, {"alpha": alpha}, repeats, n_pairs,
                                 "Mitsuba {mitsuba_version} {variant} ({threads} threads)")
     numpy_ref = "NumPy Model.fcos f64"  # 200 ms a call: once, not in every round
     t_np = best_of({numpy_ref: lambda: m.fcos(N64, L64, V64)}, 3)[numpy_ref]
@@ -463,7 +521,7 @@ def _bench_conductor(N32, L, V, Lc, Vc, alpha, repeats):
              lambda: eval_fcos(m, N32, Lc, Vc, dtype=np.float32, assume_unit=True),
              "shadelab eval_fcos f32, assume_unit, conductor":
              lambda: eval_fcos(m, N32, L, V, dtype=np.float32, assume_unit=True)}
-    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha, conductor=True), repeats, n_pairs,
+    rows, mi = _against_mitsuba(cases, {"alpha": alpha, "conductor": True}, repeats, n_pairs,
                                 "Mitsuba {mitsuba_version} {variant} conductor ({threads} threads)")
     ref = m.fcos(np.array([0.0, 0.0, 1.0]), L.astype(np.float64), V.astype(np.float64))
     return {"rows": rows, "mitsuba": mi, "mean_fcos": float(ref[:, 0].mean())}
@@ -485,7 +543,7 @@ def _bench_beckmann(N32, L, V, Lc, Vc, alpha, repeats):
              lambda: eval_fcos(bk, N32, L, V, dtype=np.float32, assume_unit=True),
              "shadelab cook_torrance eval_fcos f32, assume_unit (V-groove G, Schlick F)":
              lambda: eval_fcos(ct, N32, L, V, dtype=np.float32, assume_unit=True)}
-    rows, mi = _against_mitsuba(cases, lambda: _mitsuba(n_pairs, repeats, alpha, "beckmann"), repeats, n_pairs,
+    rows, mi = _against_mitsuba(cases, {"alpha": alpha, "distribution": "beckmann"}, repeats, n_pairs,
                                 "Mitsuba {mitsuba_version} {variant} beckmann ({threads} threads)")
     ref64 = bk.fcos(np.array([0.0, 0.0, 1.0]), L.astype(np.float64), V.astype(np.float64))
     mean = float(ref64[:, 0].mean())
@@ -797,6 +855,25 @@ def _pairs_table(rows, against: str | None) -> list[str]:
     return out + [""]
 
 
+def _mitsuba_method(mi: dict, rows: list[dict]) -> str:
+    """How the ratios to Mitsuba were taken, with the spread of ``rows``' ratios."""
+    def short(case):
+        return case.removeprefix("shadelab ").removeprefix("eval_fcos ")
+
+    if mi.get("method") == "alternating":
+        return (f"Mitsuba and every shadelab row ran in alternation in this process, {ALTERNATIONS} times, each "
+                f"the best of 3 calls after a pause of {PAUSE_S * 1e3:.0f} ms (Dr.Jit's workers spin for a few ms "
+                f"after a call; Mitsuba's median {_fmt_t(mi['median_seconds'])}); a time is the best of "
+                "all, a ratio the median of the alternations' own ratios (the machine's speed drifts; quartiles: "
+                + "; ".join(f"{short(r['case'])}: {r['quartiles'][0]:.2f}–{r['quartiles'][1]:.2f}" for r in rows)
+                + ").")
+    return (f"Times are the best over {len(mi['round_seconds'])} rounds of (shadelab, Mitsuba, shadelab); the "
+            "ratio is the median over the rounds of each round's own ratio (the machine's speed drifts between "
+            "rounds). Mitsuba's best per round: " + ", ".join(_fmt_t(x) for x in mi["round_seconds"]) + "; "
+            "the rows' ratio per round: " + "; ".join(
+                f"{short(r['case'])}: " + ", ".join(f"{x:.2f}" for x in r["round_ratios"]) for r in rows) + ".")
+
+
 def _mitsuba_block(part: dict, intro: str, against: str, tail: str) -> list[str]:
     """Markdown of one more comparison with Mitsuba on the GGX section's pairs: ``intro``, the table against
     ``against``, the channel-0 means and ``tail`` (or why Mitsuba was skipped)."""
@@ -805,7 +882,7 @@ def _mitsuba_block(part: dict, intro: str, against: str, tail: str) -> list[str]
     out += _pairs_table(part["rows"], against if has_mi else None)
     if has_mi:
         out.append(f"Mean of channel 0: Mitsuba {part['mitsuba']['mean_eval']:.6f}, shadelab (NumPy, f64) "
-                   f"{part['mean_fcos']:.6f}. {tail}")
+                   f"{part['mean_fcos']:.6f}. {tail} " + _mitsuba_method(part["mitsuba"], part["rows"][:-1]))
     else:
         out.append(f"Mitsuba skipped: {part['mitsuba']['skipped']}")
     return out
@@ -891,7 +968,9 @@ def report(env, res, quick) -> str:
             "read as it lies; the row-major rows take (n, 3) rows, which the loop deinterleaves (shuffles). With "
             "F = 1 the three channels of Mitsuba's result are one Dr.Jit variable, so it computes and writes one "
             "array of n values; `channels=1` (a grey model's one value a pair, bit for bit channel 0 of the "
-            "three-channel result) does the same, the other rows write three.")
+            "three-channel result) does the same, the other rows write three. `eval_fcos` runs 10⁶ pairs on "
+            "Numba's threading layer (`prange` over whole chunks; OpenMP here, as the C reference's), whose "
+            "threads wait for work without Python's lock, as Dr.Jit's do.")
         add("")
         has_mi = "seconds" in gg["mitsuba"]
         L += _pairs_table(gg["rows"], "Mitsuba" if has_mi else None)
@@ -901,13 +980,7 @@ def report(env, res, quick) -> str:
                 f"{mi['python']}; first call (trace + JIT) {mi['warmup_seconds']:.2f} s, not counted. Mean of "
                 f"channel 0: Mitsuba {mi['mean_eval']:.6f}, shadelab {gg['mean_fcos']:.6f}.")
             add("")
-            add(f"Times are the best over {len(mi['round_seconds'])} rounds of (shadelab, Mitsuba, shadelab); the "
-                "ratio is the median over the rounds of each round's own ratio (the machine's speed drifts between "
-                "rounds). Mitsuba's best per round: " + ", ".join(_fmt_t(x) for x in mi["round_seconds"]) + "; "
-                "the target rows' ratio per round: " + "; ".join(
-                    f"{r['case'].removeprefix('shadelab eval_fcos ')}: "
-                    + ", ".join(f"{x:.2f}" for x in r["round_ratios"])
-                    for r in gg["rows"] if r["case"] in (MONO_F32, UNIT_F32, SOA_F32)) + ".")
+            add(_mitsuba_method(mi, [r for r in gg["rows"] if r["case"] in (MONO_F32, UNIT_F32, SOA_F32)]))
         else:
             add(f"Mitsuba skipped: {gg['mitsuba']['skipped']}")
         if gg.get("errors"):
@@ -928,7 +1001,7 @@ def report(env, res, quick) -> str:
             cd, f"The same GGX with an RGB conductor's Fresnel term (eta = {CONDUCTOR['eta']}, k = {CONDUCTOR['k']}) "
             "on both sides. With F = 1 above, Mitsuba's result is one value for the three channels (one array "
             "written, a third of shadelab's output traffic); here both compute and write three channels:",
-            "Mitsuba's conductor", "Medians over the rounds as above.")
+            "Mitsuba's conductor", "")
     pw = res.get("powers")
     if pw:
         w, h = pw["size"]

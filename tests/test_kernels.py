@@ -168,6 +168,66 @@ def test_thread_count_does_not_change_bits(scene):
     assert np.array_equal(results[1], results[3])
 
 
+def test_evaluation_on_numba_threads_equals_the_pool_bit_for_bit(monkeypatch):
+    """Large evaluations run on Numba's threading layer (``prange`` over whole chunks, from
+    ``PAR_MIN_CHUNKS`` chunks on), smaller ones on the pool: the same bits either way and with one
+    thread, float32 component arrays and float64 rows alike."""
+    import shadelab.kernels as kernels
+
+    m = _coloured("ggx")
+    n = kernels.PAR_MIN_CHUNKS * kernels.CHUNK + 77
+    L, V = _pairs(n, 9)
+    N = np.array([0.1, 0.2, 1.0])
+    before = numba.get_num_threads()
+    for dt, layout in ((np.float32, np.asfortranarray), (np.float64, np.ascontiguousarray)):
+        Lk, Vk = layout(L.astype(dt)), layout(V.astype(dt))
+        spans = []
+        real = kernels._run
+        monkeypatch.setattr(kernels, "_run", lambda fn, k, *a, spans=spans, real=real: (spans.append(k),
+                                                                                        real(fn, k, *a)))
+        on_threads = eval_fcos(m, N.astype(dt), Lk, Vk, dtype=dt)
+        assert spans == [] and numba.threading_layer() in ("omp", "tbb", "workqueue")  # not the pool
+        monkeypatch.setattr(kernels, "PAR_MIN_CHUNKS", 10**9)
+        pool = eval_fcos(m, N.astype(dt), Lk, Vk, dtype=dt)
+        try:
+            numba.set_num_threads(1)
+            one = eval_fcos(m, N.astype(dt), Lk, Vk, dtype=dt)
+        finally:
+            numba.set_num_threads(before)
+        monkeypatch.undo()
+        assert spans and np.array_equal(on_threads, pool) and np.array_equal(on_threads, one)
+
+
+def test_a_child_forked_after_numba_threads_evaluates_on_the_pool():
+    """GNU OpenMP does not survive a fork: a child forked from a process whose Numba threads had run
+    takes the pool (and a pool of its own), with the same result, instead of being ended."""
+    code = textwrap.dedent("""
+        import os, sys
+        import numpy as np
+        import shadelab
+        import shadelab.kernels as kernels
+        from shadelab.kernels import eval_fcos
+        rng = np.random.default_rng(0)
+        n = kernels.PAR_MIN_CHUNKS * kernels.CHUNK
+        L = rng.normal(size=(n, 3)); V = rng.normal(size=(n, 3))
+        m = shadelab.get_model("blinn", n=30.0)
+        ref = eval_fcos(m, np.array([0.0, 0.0, 1.0]), L, V)  # on Numba's threads
+        small = eval_fcos(m, np.array([0.0, 0.0, 1.0]), L[:20000], V[:20000])  # on the pool: it has threads now
+        pid = os.fork()
+        if pid == 0:
+            ok = kernels._forked_after_threads and np.array_equal(
+                eval_fcos(m, np.array([0.0, 0.0, 1.0]), L, V), ref) and np.array_equal(
+                eval_fcos(m, np.array([0.0, 0.0, 1.0]), L[:20000], V[:20000]), small)
+            os._exit(0 if ok else 3)
+        status = os.waitpid(pid, 0)[1]
+        sys.exit(os.waitstatus_to_exitcode(status))
+    """)
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork on this platform")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+
+
 def test_render_takes_the_kernel_path(monkeypatch):
     import shadelab.kernels as kernels
 

@@ -73,19 +73,26 @@ from __future__ import annotations
 import os
 from typing import Literal
 
-# FLIP runs on OpenMP threads, which by default spin for a while when they wait: beside another busy
-# process (the report runs two) they burnt a third of its CPU time. Sleeping instead costs a lone FLIP
-# call nothing measurable. The runtime reads this once, when flip_evaluator loads it; a value the user set
-# stays.
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
-
-import flip_evaluator  # noqa: E402 - after the wait policy
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from skimage import color as skcolor
 from skimage import metrics as skmetrics
 
 from shadelab.errors import ShadelabError
+
+# FLIP runs on its own copy of the OpenMP runtime, whose threads by default spin for a while when they
+# wait: beside another busy process (the report runs two) they burnt a third of its CPU time. Sleeping
+# instead costs a lone FLIP call nothing measurable. The runtime reads the policy once, when
+# flip_evaluator loads it, so it is set for that import only (Numba's OpenMP runtime, loaded later, keeps
+# its default: its threads' short spin is what makes a 1 ms kernel call scale); a value the user set stays.
+_USER_WAIT_POLICY = os.environ.get("OMP_WAIT_POLICY")
+if _USER_WAIT_POLICY is None:
+    os.environ["OMP_WAIT_POLICY"] = "passive"
+try:
+    import flip_evaluator
+finally:
+    if _USER_WAIT_POLICY is None:
+        os.environ.pop("OMP_WAIT_POLICY", None)
 
 __all__ = [
     "HIGHER_IS_BETTER",

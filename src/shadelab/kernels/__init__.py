@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -97,6 +98,34 @@ CHUNK = 8192
 
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
+#: one call at a time into Numba's threading layer (:func:`_eval`)
+_par_lock = threading.Lock()
+#: evaluations of at least this many chunks of pairs run on Numba's threading layer (``prange``), smaller
+#: ones on the pool (:func:`_run`): its wrapper of each kernel compiles once more (≈ 0.5 s) on first use.
+#: Measured on a shared 2-core machine, GGX on 10⁶ pairs in alternation with Mitsuba's kernel: the pool
+#: 0.56–0.62× Mitsuba (its threads take the GIL for each part, and a pool thread's wake-up took
+#: 0.1–0.2 ms), prange 1.21–1.49× with OpenMP, 0.86× with Numba's workqueue
+PAR_MIN_CHUNKS = 8
+#: set in a child forked from a process whose Numba threads had started: the GNU OpenMP runtime does not
+#: survive a fork (Numba ends a child that uses it), so the child takes the pool
+_forked_after_threads = False
+
+
+def _after_fork_in_child() -> None:
+    global _pool, _forked_after_threads
+    _pool = None  # the parent's pool threads do not exist here: a new pool when one is needed
+    mod = sys.modules.get("numba.np.ufunc.parallel")
+    if mod is not None and getattr(mod, "_is_initialized", True):
+        _forked_after_threads = True
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def _prange_ok() -> bool:
+    """Whether this process can use Numba's threading layer (not a fork of one that had started it)."""
+    return not _forked_after_threads
 
 
 def _executor() -> ThreadPoolExecutor:
@@ -413,13 +442,22 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
         raise ValueError(f"out must be a C-contiguous {shape} array of {np.dtype(dt)}")
     flat = out.reshape(-1) if mono or not soa else out.T.reshape(-1)
     name = eval_name(n_uniform, bool(assume_unit), divide, soa, mono) + ("_f32" if dt is np.float32 else "")
-    kern = getattr(kernels_for(model), name)
+    mod = kernels_for(model)
     params = model.param_matrix(dt)
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    k = threads()
+    if k > 1 and n_chunks >= PAR_MIN_CHUNKS and _prange_ok():
+        # Numba's threading layer (prange): its threads wait for work without the GIL; one call at a time
+        # (its workqueue layer, where no OpenMP is installed, is not thread-safe)
+        with _par_lock:
+            getattr(mod, name + "_par")(Nk, Lk, Vk, params, flat, n, CHUNK, min(n_chunks, k * PARTS_PER_THREAD))
+        return out
+    kern = getattr(mod, name)
 
     def chunk(a, b):
         kern(Nk, Lk, Vk, params, flat, a * CHUNK, min(n, b * CHUNK))
 
-    _run(chunk, (n + CHUNK - 1) // CHUNK)
+    _run(chunk, n_chunks)
     return out
 
 
