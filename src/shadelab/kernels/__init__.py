@@ -106,6 +106,10 @@ _par_lock = threading.Lock()
 #: 0.56–0.62× Mitsuba (its threads take the GIL for each part, and a pool thread's wake-up took
 #: 0.1–0.2 ms), prange 1.21–1.49× with OpenMP, 0.86× with Numba's workqueue
 PAR_MIN_CHUNKS = 8
+#: shade calls of at least this many tiles run on Numba's threading layer (the frame's ``prange``
+#: wrapper, compiled once with the frame); measured at 1080p, 4 lights, float32, Lyon γ = 16: median
+#: 14.1 ms on the pool, 10.6 ms on OpenMP's threads (the same bits)
+PAR_MIN_TILES = 4
 #: set in a child forked from a process whose Numba threads had started: the GNU OpenMP runtime does not
 #: survive a fork (Numba ends a child that uses it), so the child takes the pool
 _forked_after_threads = False
@@ -222,17 +226,21 @@ def _compile_shade(spec) -> None:
     if not whole:
         light_pass(kernels_for(model), _shade_entry(dt, nlights))
         return
-    P = np.zeros((3, 3), dt)
-    N = np.tile(np.array([0.0, 0.0, 1.0], dt), (3, 1))
     lights = (np.ones(nlights, np.int64), np.tile([0.0, 1.0, 2.0], (nlights, 1)), np.ones((nlights, 3)))
-    shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
+    # three points (the frame, as the pool calls it), then enough tiles for its wrapper on Numba's threads
+    for n in (3, PAR_MIN_TILES * (TILE_F32 if dt is np.float32 else TILE)):
+        P = np.zeros((n, 3), dt)
+        N = np.tile(np.array([0.0, 0.0, 1.0], dt), (n, 1))
+        shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
 
 
 def _frame_compiled(entry: str, entries: set) -> bool:
-    """Whether the disk cache holds the shade frame that calls the light pass ``entry``."""
+    """Whether the disk cache holds the shade frame that calls the light pass ``entry`` (and, where
+    shading runs on more than one thread, the frame's wrapper on Numba's threads)."""
     from shadelab.kernels._codegen import _frame_name
 
-    return (_frame_name(), _FRAME_OF[entry]) in entries
+    frame = _FRAME_OF[entry]
+    return (_frame_name(), frame) in entries and (threads() < 2 or (_frame_name(), frame + "_par") in entries)
 
 
 class Compiling:
@@ -391,8 +399,15 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     ntiles = (n + tile - 1) // tile
     # flat (3n,) views: unit-stride addressing that LLVM can analyse (2-D indexing hides it)
     frame, lpass = _shade_kernel(kernels_for(model), dt, m)
-    _run(frame, ntiles, P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
-         vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1), lpass)
+    args = (P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
+            vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1), lpass)
+    k = threads()
+    if k > 1 and ntiles >= PAR_MIN_TILES and _prange_ok():
+        with _par_lock:  # Numba's threading layer, one call at a time (see _eval)
+            getattr(frame_module(), _FRAME_OF[_shade_entry(dt, m)] + "_par")(*args, ntiles,
+                                                                             min(ntiles, k * PARTS_PER_THREAD))
+        return out
+    _run(frame, ntiles, *args)
     return out
 
 
@@ -411,7 +426,8 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
     if channels not in (1, 3):
         raise ValueError(f"channels must be 1 (a grey model's one value) or 3, got {channels!r}")
     mono = channels == 1
-    if mono and not all(_grey(model)):
+    grey = _grey(model)
+    if mono and not all(grey):
         raise ValueError("channels=1 needs a grey model (every parameter the formula reads the same on the three "
                          f"channels); {model.family.name} has colour parameters")
     # one normal for every pair (local frame, or a broadcast view): passed as (3,), not materialised
@@ -442,7 +458,7 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
         raise ValueError(f"out must be a C-contiguous {shape} array of {np.dtype(dt)}")
     flat = out.reshape(-1) if mono or not soa else out.T.reshape(-1)
     name = eval_name(n_uniform, bool(assume_unit), divide, soa, mono) + ("_f32" if dt is np.float32 else "")
-    mod = kernels_for(model)
+    mod = kernel_module(model.family, model.options, grey)  # kernels_for, the grey mask computed once
     params = model.param_matrix(dt)
     n_chunks = (n + CHUNK - 1) // CHUNK
     k = threads()
