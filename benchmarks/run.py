@@ -459,6 +459,25 @@ SOA_F32 = "shadelab eval_fcos f32, assume_unit, component arrays (SoA)"
 MONO_F32 = SOA_F32 + ", channels=1 (one array out, as Mitsuba's)"
 
 
+#: OMP_WAIT_POLICY as the user set it (None: not set), read by :func:`main` before it sets its own
+_USER_WAIT_POLICY: str | None = None
+
+
+def _ggx_in_child(n_pairs, repeats):
+    """:func:`bench_ggx` in a fresh interpreter with OpenMP's default wait policy: this process sets
+    ``OMP_WAIT_POLICY=PASSIVE`` for the C reference (:func:`main`), and Numba's threads share that
+    runtime, so here they would sleep between calls while Dr.Jit's spin (measured: GGX 0.65–0.76×
+    Mitsuba in this process, 1.19–1.42× in a fresh one, minutes apart)."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY" or _USER_WAIT_POLICY is not None}
+    code = ("import json, sys, numba; from benchmarks.run import bench_ggx; "
+            f"numba.set_num_threads({numba.get_num_threads()}); "
+            f"json.dump(bench_ggx({int(n_pairs)}, {int(repeats)}), sys.stdout)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
+    if res.returncode != 0:
+        raise RuntimeError(f"the GGX benchmark's process failed: {res.stderr.strip()[-2000:]}")
+    return json.loads(res.stdout)
+
+
 def bench_ggx(n_pairs, repeats):
     alpha = 0.3
     V, L = direction_pairs(n_pairs, seed=0)
@@ -970,7 +989,9 @@ def report(env, res, quick) -> str:
             "array of n values; `channels=1` (a grey model's one value a pair, bit for bit channel 0 of the "
             "three-channel result) does the same, the other rows write three. `eval_fcos` runs 10⁶ pairs on "
             "Numba's threading layer (`prange` over whole chunks; OpenMP here, as the C reference's), whose "
-            "threads wait for work without Python's lock, as Dr.Jit's do.")
+            "threads wait for work without Python's lock and spin briefly before they sleep, as Dr.Jit's do; "
+            "this section runs in a fresh process with OpenMP's default wait policy (the others set PASSIVE for "
+            "the C reference, whose runtime Numba's threads share).")
         add("")
         has_mi = "seconds" in gg["mitsuba"]
         L += _pairs_table(gg["rows"], "Mitsuba" if has_mi else None)
@@ -1088,6 +1109,8 @@ def main(argv=None) -> int:
     # for a while after each parallel region): on 2 cores the spinning threads took CPU from whichever
     # contender ran next in the rotation (measured 2026-12-18: +25 % on the case after each C call).
     # Read by libgomp when it loads, before the first C call below.
+    global _USER_WAIT_POLICY
+    _USER_WAIT_POLICY = os.environ.get("OMP_WAIT_POLICY")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     quick = args.quick
     repeats = args.repeats or (2 if quick else 7)
@@ -1104,7 +1127,7 @@ def main(argv=None) -> int:
         res["forms"] = bench_forms(*((480, 270) if quick else (1920, 1080)), repeats, threads)
         print("forms done", flush=True)
     if "ggx" in only:
-        res["ggx"] = bench_ggx(50_000 if quick else 1_000_000, repeats)
+        res["ggx"] = _ggx_in_child(50_000 if quick else 1_000_000, repeats)
         print("ggx done", flush=True)
     if "powers" in only:
         # twice the repeats: these kernels take ~10 ms, where a scheduling hiccup is a large fraction
