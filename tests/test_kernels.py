@@ -558,11 +558,9 @@ def test_precompile_compiles_in_worker_processes_what_the_cache_lacks(tmp_path, 
     lights = [shadelab.PointLight((0, 1, 2)), shadelab.PointLight((1, 1, 2)), shadelab.DirectionalLight((0, 0, 1))]
     shadelab.shade(a, P, N, eye=(0, 0, 3), lights=lights, backend="kernel")
     caches = sorted(p.name for p in (tmp_path / "__pycache__").glob("*.nbc"))
-    # a's and b's light passes, and one shade frame that both use (and its wrapper on Numba's threads,
-    # which the first model's worker compiled too)
+    # a's and b's light passes, and one shade frame that both use
     assert sum(c.startswith("shadelab_kernel_") for c in caches) == 2, caches
-    frames = sorted(c.split(".")[1].split("-")[0] for c in caches if c.startswith("shadelab_frame_"))
-    assert frames == (["shade", "shade_par"] if shadelab.kernels.threads() > 1 else ["shade"]), caches
+    assert sum(c.startswith("shadelab_frame_") for c in caches) == 1, caches
     assert precompile([a], lights=1) == 0  # float64 shades any number of lights with one kernel
     # float32: one light has a kernel of its own (two per pass would shade it twice)
     assert not _is_compiled(a, "pass1_f32") and not _is_compiled(a, "pass2_f32")

@@ -101,15 +101,11 @@ _pool_lock = threading.Lock()
 #: one call at a time into Numba's threading layer (:func:`_on_threads`)
 _par_lock = threading.Lock()
 #: evaluations of at least this many chunks of pairs run on Numba's threading layer (``prange``), smaller
-#: ones on the pool (:func:`_run`): its wrapper of each kernel compiles once more (≈ 0.5 s) on first use.
+#: ones on the pool (:func:`_run`): its wrapper of each kernel compiles once more (≈ 1–2 s) on first use.
 #: Measured on a shared 2-core machine, GGX on 10⁶ pairs in alternation with Mitsuba's kernel: the pool
 #: 0.56–0.62× Mitsuba (its threads take the GIL for each part, and a pool thread's wake-up took
 #: 0.1–0.2 ms), prange 1.21–1.49× with OpenMP, 0.86× with Numba's workqueue
 PAR_MIN_CHUNKS = 8
-#: shade calls of at least this many tiles run on Numba's threading layer (the frame's ``prange``
-#: wrapper, compiled once with the frame); measured at 1080p, 4 lights, float32, Lyon γ = 16: median
-#: 14.1 ms on the pool, 10.6 ms on OpenMP's threads (the same bits)
-PAR_MIN_TILES = 4
 #: set in a child forked from a process whose Numba threads had started: the GNU OpenMP runtime does not
 #: survive a fork (Numba ends a child that uses it), so the child takes the pool
 _forked_after_threads = False
@@ -239,21 +235,17 @@ def _compile_shade(spec) -> None:
     if not whole:
         light_pass(kernels_for(model), _shade_entry(dt, nlights))
         return
+    P = np.zeros((3, 3), dt)
+    N = np.tile(np.array([0.0, 0.0, 1.0], dt), (3, 1))
     lights = (np.ones(nlights, np.int64), np.tile([0.0, 1.0, 2.0], (nlights, 1)), np.ones((nlights, 3)))
-    # three points (the frame, as the pool calls it), then enough tiles for its wrapper on Numba's threads
-    for n in (3, PAR_MIN_TILES * (TILE_F32 if dt is np.float32 else TILE)):
-        P = np.zeros((n, 3), dt)
-        N = np.tile(np.array([0.0, 0.0, 1.0], dt), (n, 1))
-        shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
+    shade_points(model, P, N, eye=np.array([0.0, 0.0, 2.0]), lights=lights, dtype=dt)
 
 
 def _frame_compiled(entry: str, entries: set) -> bool:
-    """Whether the disk cache holds the shade frame that calls the light pass ``entry`` (and, where
-    shading runs on more than one thread, the frame's wrapper on Numba's threads)."""
+    """Whether the disk cache holds the shade frame that calls the light pass ``entry``."""
     from shadelab.kernels._codegen import _frame_name
 
-    frame = _FRAME_OF[entry]
-    return (_frame_name(), frame) in entries and (threads() < 2 or (_frame_name(), frame + "_par") in entries)
+    return (_frame_name(), _FRAME_OF[entry]) in entries
 
 
 class Compiling:
@@ -414,11 +406,6 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     frame, lpass = _shade_kernel(kernels_for(model), dt, m)
     args = (P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
             vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1), lpass)
-    k = threads()
-    if k > 1 and ntiles >= PAR_MIN_TILES and _prange_ok():
-        _on_threads(getattr(frame_module(), _FRAME_OF[_shade_entry(dt, m)] + "_par"), *args, ntiles,
-                    min(ntiles, k * PARTS_PER_THREAD))
-        return out
     _run(frame, ntiles, *args)
     return out
 
