@@ -29,11 +29,14 @@ Guarantees
   registered model at its defaults (5e-6 at n = 100 and 5e-5 at n = 1000 on the benchmark
   G-buffer, docs/benchmarks.md); sharp lobes amplify it (≈ 2n·2⁻²⁴ for xⁿ, ≈ 2⁻²¹/α² for GGX).
   Use float64, the default, where that matters.
-- Bit-identical whatever the thread count: the work is split into contiguous ranges of 256-point
-  tiles run by ``numba.get_num_threads()`` threads (serial compiled kernels that release the GIL,
-  on a thread pool); every output value is computed by one thread, lights in a fixed order, and the
-  vectorised loops have no cross-point reduction. (Serial kernels rather than ``parallel=True``:
-  they compile in about half the time, and the split is explicit.)
+- Bit-identical whatever the thread count: the work is split into contiguous ranges of tiles (or of
+  8,192-pair chunks) run by ``numba.get_num_threads()`` threads: serial compiled kernels that release
+  the GIL, on a thread pool (:func:`_run`), or, for evaluations of at least :data:`PAR_MIN_CHUNKS`
+  chunks, a ``prange`` wrapper of the same kernel over whole chunks on Numba's threading layer
+  (:func:`_on_threads`); every output value is computed by one thread the same way, lights in a fixed
+  order, and the vectorised loops have no cross-point reduction. (Serial kernels rather than
+  ``parallel=True`` throughout: they compile in about half the time; the shade frames' ``prange``
+  wrappers cost 1.9–3.1 s more compilation each.)
 - Compiled once per machine: see :mod:`shadelab.kernels._codegen` (a generated module per formula,
   Numba ``cache=True``). The first call of a new formula compiles (a few seconds); a new process loads
   the machine code from the cache (``cache_dir()``).
