@@ -743,15 +743,18 @@ NOTES = """
   shared; the two evaluations overlap), as GCC does to the C reference by unrolling its light loop by
   two. Until 2026-12-19 the light-kind test sat inside the formula's loop (LLVM made it masked loads and
   selects) and one light was shaded per pass: Lyon γ = 16 was 0.85× C and the recommended form 0.70–0.76×
-  then. The tile holds as many points as its 20 buffers fit in 85 % of the L1 data cache
-  (`kernels._codegen.tile_points`): on Zen 5 (48 KiB, AVX-512) 512 float32 points and 256 float64; with
-  the 128 points of before, the float32 loops' fixed cost per tile (set-up, remainder) weighed more at 16
-  lanes: Lyon γ = 16 was 0.74–0.76× C there and the recommended form 0.86–0.88× (2026-12-21; 0.98× and
-  1.11× on the 2026-12-19 machine, AVX2). The speed-of-light row (no specular power) stays below C
-  (0.63–0.67× on AVX2, 0.41× on Zen 5 with 128 points, 0.50× with 512): the kernel's integral formula
-  weighs each light by attenuation × visibility, normalises N and keeps NaN-propagating guards, which the
-  C reference, specialised to unshadowed point lights and unit normals, does not have; with a specular
-  power to compute, that fixed work is a small part.
+  then. The lights' loops are written into the frame's source (`kernels/_tiles.py`): until 2026-12-21
+  they were a compiled helper, and each of its array arguments cost an atomic reference count up and
+  down per light and tile (seven a light pair; on two threads on cache lines both threads share): 10 %
+  of the no-specular kernel's time in a profile. The tile holds 128 float32 points or 64 float64 (its
+  20 buffers in 10 KiB, `kernels._codegen.tile_points`): the tile's loads of P and N come from memory,
+  and a perf profile put the samples on them; in a short tile they arrive while the previous tile is
+  shaded. Measured 2026-12-21 on Zen 5, one thread, against the C reference: no specular power 0.41×
+  at 512 points → 0.82× at 128, Lyon γ = 16 0.87× → 1.21× (512 points measured best while each tile
+  also paid the reference counts). The speed-of-light row stays below C: the kernel's integral formula
+  weighs each light by attenuation × visibility, normalises N and keeps NaN-propagating guards, which
+  the C reference, specialised to unshadowed point lights and unit normals, does not have; with a
+  specular power to compute, that fixed work is a small part.
 - **Cheap forms and underflow.** The powpoly bases are clamped where their m-th power would leave
   float32's normal range (`underflow_start`, per material): the recommended form's t(1000)/t(1) was 2.2,
   then 1.47, from squarings through subnormal numbers; the emitted C code carries the same clamp.

@@ -668,16 +668,17 @@ def test_a_coloured_kd_beside_grey_lobes_takes_two_evaluations_and_equals_the_re
         assert _rel(got, m.fcos(Nn, L, V)) <= 1e-4
 
 
-def test_the_tile_size_follows_the_l1_data_cache():
-    """20 tile buffers in at most 85 % of the L1 data cache, 128 points at least; float32 tiles hold twice
-    the points of float64 ones (the kernels' values at every tile size: the scene fixture spans several
-    tiles and a partial one of either precision)."""
+def test_the_tile_size_is_10_kib_of_buffers_within_the_l1_data_cache():
+    """20 tile buffers in 10 KiB and at most 85 % of the L1 data cache, 32 points at least; float32 tiles
+    hold twice the points of float64 ones (the kernels' values at every tile size: the scene fixture spans
+    several tiles and a partial one of either precision)."""
     from shadelab.kernels._codegen import tile_points
 
-    assert (tile_points(4, 48 * 1024), tile_points(8, 48 * 1024)) == (512, 256)
-    assert (tile_points(4, 32 * 1024), tile_points(8, 32 * 1024)) == (256, 128)
-    assert tile_points(8, 1024) == 128  # never below 128 points
-    assert TILE in (128, 256, 512, 1024, 2048, 4096) and TILE_F32 >= TILE
+    assert (tile_points(4, 48 * 1024), tile_points(8, 48 * 1024)) == (128, 64)  # 20 × 4 × 128 = 10 KiB
+    assert (tile_points(4, 32 * 1024), tile_points(8, 32 * 1024)) == (128, 64)
+    assert (tile_points(4, 8 * 1024), tile_points(8, 8 * 1024)) == (64, 32)  # 85 % of 8 KiB: 6,963 bytes
+    assert tile_points(8, 1024) == 32  # never below 32 points
+    assert TILE in (32, 64, 128, 256, 512, 1024, 2048, 4096) and TILE_F32 == 2 * TILE
 
 
 def test_eval_into_a_given_result_array():

@@ -14,7 +14,7 @@ Two kernels per model formula:
     ``shade_f32``, pass ``pass2_f32``) shades two lights per pass (the point's loads and the sums are
     shared, the two evaluations overlap; an odd last light is shaded beside itself at intensity 0), or
     one for a single light (``shade1_f32``, ``pass1_f32``); float64 (``shade``, ``pass1``) one light per
-    pass, which compiles faster. Memory is the output plus 20 KiB per thread: no
+    pass, which compiles faster. Memory is the output plus 10 KiB per thread: no
     ``(points × lights × 3)`` temporaries.
 ``eval_fcos`` / ``eval_f``
     the model on arrays of direction pairs (fitting, search, BRDF benchmarks).

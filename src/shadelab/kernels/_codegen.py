@@ -78,6 +78,7 @@ import warnings
 from pathlib import Path
 
 import shadelab
+from shadelab.kernels._tiles import light_tile_source
 
 #: the tile buffers, one block of TILE each: point, unit normal, unit view direction, RGB sums, and for
 #: each of the two lights shaded together the unit light direction and the weight (attenuation ×
@@ -104,15 +105,27 @@ def _l1d_bytes() -> int:
     return 32 * 1024
 
 
+#: bytes of a tile's 20 buffers (:func:`tile_points`)
+TILE_BYTES = 10 * 1024
+
+
 def tile_points(itemsize: int, l1: int | None = None) -> int:
-    """Points per tile for ``itemsize``-byte floats: the largest power of two from 128 whose 20 SoA
-    buffers fill at most 85 % of the L1 data cache (``l1`` bytes, default this CPU's). 48 KiB (Zen 5):
-    float32 512, float64 256; 32 KiB: 256 and 128. Measured 2026-12-21 on Zen 5, float32 1080p: Lyon
-    γ = 16 0.76× C at 128 points, 0.87× at 256, 0.94× at 512, 0.68× at 1024 (beyond L1); float64
-    exact pow 50 ms at 128 and 256, 57 ms at 512: the loops' fixed cost per tile (set-up, remainder)
-    against the buffers' place in L1."""
-    budget = 0.85 * (l1 or _l1d_bytes())
-    t = 128
+    """Points per tile for ``itemsize``-byte floats: the largest power of two from 32 whose 20 SoA
+    buffers take at most :data:`TILE_BYTES` and 85 % of the L1 data cache (``l1`` bytes, default this
+    CPU's): float32 128 points, float64 64.
+
+    Short tiles because the tile pass's loads of P and N come from memory: profiled (perf) on Zen 5,
+    1080p, the samples sat on those loads, which in a long tile run ahead of the hardware prefetchers and
+    wait, where a short tile's next inputs arrive while its lights are shaded. Measured 2026-12-21 (AMD
+    EPYC Zen 5, one thread, 1080p float32, 4 point lights; C reference 3.3 ms without a specular power,
+    9.0 ms with Lyon's γ = 16): no specular power 5.8 / 5.2 / 3.9 / 5.3 / 7.1 / 7.9 ms at 32 / 64 / 128 /
+    256 / 512 / 1024 points; Lyon 7.7 / 7.4 / 8.0 / 10.1 ms at 64 / 128 / 256 / 512; exact pow 27 against
+    31 ms, GGX 7.8 against 10.2 ms, Cook–Torrance 15.7 against 22.8 ms at 128 against 512; float64 Lyon
+    17.5 ms at 64 points, 22.2 ms at 256. (Until then 512 and 256 points measured best: each light of a
+    tile then cost seven atomic reference counts, see :mod:`shadelab.kernels._tiles`, a fixed cost per
+    tile that long tiles hid.)"""
+    budget = min(TILE_BYTES, 0.85 * (l1 or _l1d_bytes()))
+    t = 32
     while t < 4096 and len(BUFFERS) * itemsize * 2 * t <= budget:
         t *= 2
     return t
@@ -484,12 +497,10 @@ def _frame_source(sfx: str, ft: str) -> str:
 
     def light_setup(slot: str, j: str) -> str:
         """Light ``j`` into tile slot ``slot`` ("a" or "b"): direction and weight at the tile's points
-        (:func:`shadelab.kernels._tiles.light_tile`), intensity into ``i{slot}r/g/b``."""
-        S = slot.upper()
-        return indent([f"light_tile{sfx}(buf[O_{S}X:O_{S}X + 4 * TILE], buf[O_PX:O_PX + 3 * TILE], cnt, i0, {j}, "
-                       "kind, lvec, vis, use_vis)",
-                       f"i{slot}r = {ft}(lint[{j}, 0])", f"i{slot}g = {ft}(lint[{j}, 1])",
-                       f"i{slot}b = {ft}(lint[{j}, 2])"], 12)
+        (:func:`shadelab.kernels._tiles.light_tile_source`), intensity into ``i{slot}r/g/b``."""
+        return (light_tile_source(slot, j, ft, sfx, 12) + "\n"
+                + indent([f"i{slot}r = {ft}(lint[{j}, 0])", f"i{slot}g = {ft}(lint[{j}, 1])",
+                          f"i{slot}b = {ft}(lint[{j}, 2])"], 12))
 
     def load_n():
         return f"nx, ny, nz = normalize3{sfx}({ft}(N[k]), {ft}(N[k + U1]), {ft}(N[k + U2]))"
@@ -654,14 +665,12 @@ import numpy as np
 from numba import njit
 
 from shadelab.geometry import normalize3
+from shadelab.illumination.lights import KIND_DIRECTIONAL, KIND_POINT, KIND_POINT_FALLOFF, light_vector
 from shadelab.kernels._f32 import float32_variant
-from shadelab.kernels._tiles import light_tile_with
 from shadelab.mathops import TINY
 
 normalize3_f32 = float32_variant(normalize3)
-# the light pass for this module's tile sizes (float32 tiles hold twice the points)
-light_tile = light_tile_with({TILE})
-light_tile_f32 = float32_variant(light_tile_with({TILE_F32}))
+light_vector_f32 = float32_variant(light_vector)
 {_common_head()}"""
     return head + _frame_source("", "f64") + _frame_source("_f32", "f32")
 

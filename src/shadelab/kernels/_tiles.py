@@ -1,87 +1,53 @@
-"""The light pass of the shade kernels' tiles, shared by every generated kernel module.
+"""The light loops of the shade frames: one light's direction and weight at every point of a tile.
 
-:func:`light_tile` writes one light's unit direction and weight at every point of a tile into the
-tile buffer, once per light and tile, before the formula's loop reads them: the formula's loop then
-has no light-kind branch (LLVM turned the kind test of :func:`~shadelab.illumination.lights.light_vector`
-into masked loads and selects inside it), and this code is compiled once per process and precision
-instead of once per light slot of every model's kernel. The kernels call it with constant offsets;
-LLVM inlines it there.
+Before a model's formula runs over a tile (its light pass), the frame writes each light's unit
+direction and weight (visibility × attenuation) at the tile's points into the tile buffer, once per
+light and tile: the formula's loop then has no light-kind branch (LLVM turned the kind test of
+:func:`~shadelab.illumination.lights.light_vector` into masked loads and selects inside it). The loops
+are written into the frame's own source (:func:`light_tile_source`), one loop per light kind, each
+calling the one :func:`~shadelab.illumination.lights.light_vector` with the kind a constant.
+
+Source, not a function the frame calls: a compiled helper takes the frame's arrays as arguments, and
+each array argument costs an atomic reference-count increment and decrement a call (Numba's runtime),
+seven a pair of lights a tile. On two threads those atomics hit the cache lines of the arrays both
+threads share: measured 2026-12-21 (AMD EPYC, 1080p float32, one thread) they were 10 % of the
+no-specular kernel's time.
 """
 
 from __future__ import annotations
 
-import types
-
-import numpy as np
-from numba.extending import register_jitable
-
-from shadelab.illumination.lights import KIND_DIRECTIONAL, KIND_POINT, KIND_POINT_FALLOFF, light_vector
-
-__all__ = ["light_tile_with"]
-
-#: the tile size :func:`light_tile` is written with; its variants (:func:`light_tile_with`) replace it
-TILE = 128
+__all__ = ["light_tile_source"]
 
 
-@register_jitable
-def light_tile(lbuf, pbuf, cnt, i0, j, kind, lvec, vis, use_vis):
-    """Light ``j`` at the ``cnt`` points of the tile starting at point ``i0``.
+def light_tile_source(slot: str, j: str, ft: str, sfx: str, indent: int) -> str:
+    """Loops that write light ``j`` (an index expression of the frame) at the ``cnt`` points of the tile
+    starting at point ``i0``: its unit direction into the x, y, z blocks of tile slot ``slot`` ("a" or
+    "b": buffers ``O_AX`` … ``O_AW``) and its weight, visibility × attenuation, into the fourth.
 
-    Reads the points from ``pbuf`` (x, y, z blocks of ``TILE`` points: the tile size of the variant,
-    :func:`light_tile_with`) and writes the unit direction to the light
-    to ``lbuf`` (x, y, z blocks) and its weight, visibility × attenuation, to ``lbuf``'s fourth block.
-    ``vis`` is ``(points × lights)`` flat when ``use_vis``. One loop per light kind: the kind is a
-    constant inside each loop. (The buffers are views of the kernel's tile buffer: indices that are
-    constants plus the loop counter let LLVM bound every access and vectorise the loops.)
+    The points are read from the tile's ``O_PX`` … blocks; ``vis`` is ``(points × lights)`` flat when
+    ``use_vis``; ``ft``/``sfx`` the frame's float type and formula suffix (float32: ``light_vector_f32``,
+    the float32 variant). The buffers are constant offsets into the frame's one tile buffer plus the
+    loop counter: LLVM bounds every access and vectorises the loops.
     """
-    nlights = kind.shape[0]
-    if use_vis:
-        for i in range(cnt):
-            lbuf[3 * TILE + i] = vis[np.uint64((i0 + i) * nlights + j)]
-    else:
-        for i in range(cnt):
-            lbuf[3 * TILE + i] = 1.0
-    qx = lvec[j, 0]
-    qy = lvec[j, 1]
-    qz = lvec[j, 2]
-    k = kind[j]
-    if k == KIND_DIRECTIONAL:
-        for i in range(cnt):
-            lx, ly, lz, att = light_vector(KIND_DIRECTIONAL, qx, qy, qz, pbuf[i], pbuf[TILE + i], pbuf[2 * TILE + i])
-            lbuf[i] = lx
-            lbuf[TILE + i] = ly
-            lbuf[2 * TILE + i] = lz
-            lbuf[3 * TILE + i] *= att
-    elif k == KIND_POINT_FALLOFF:
-        for i in range(cnt):
-            lx, ly, lz, att = light_vector(KIND_POINT_FALLOFF, qx, qy, qz, pbuf[i], pbuf[TILE + i], pbuf[2 * TILE + i])
-            lbuf[i] = lx
-            lbuf[TILE + i] = ly
-            lbuf[2 * TILE + i] = lz
-            lbuf[3 * TILE + i] *= att
-    else:  # a point light (the reference treats any other kind as one)
-        for i in range(cnt):
-            lx, ly, lz, att = light_vector(KIND_POINT, qx, qy, qz, pbuf[i], pbuf[TILE + i], pbuf[2 * TILE + i])
-            lbuf[i] = lx
-            lbuf[TILE + i] = ly
-            lbuf[2 * TILE + i] = lz
-            lbuf[3 * TILE + i] *= att
+    S = slot.upper()
+    stores = [f"buf[O_{S}X + i] = lx", f"buf[O_{S}Y + i] = ly", f"buf[O_{S}Z + i] = lz",
+              f"buf[O_{S}W + i] = buf[O_{S}W + i] * att"]
 
+    def per_kind(kind: str) -> list[str]:
+        return ["    for i in range(cnt):",
+                f"        lx, ly, lz, att = light_vector{sfx}({kind}, qx, qy, qz, buf[O_PX + i], buf[O_PY + i], "
+                "buf[O_PZ + i])",
+                *("        " + s for s in stores)]
 
-_variants: dict[int, object] = {}
-
-
-def light_tile_with(tile: int):
-    """:func:`light_tile` for tiles of ``tile`` points: the same code with ``TILE`` a constant of its own
-    globals (a constant, not an argument: LLVM then bounds every access and vectorises the loops), made
-    once per size and callable from compiled code."""
-    fn = _variants.get(tile)
-    if fn is None:
-        fn = types.FunctionType(light_tile.__code__, {**light_tile.__globals__, "TILE": int(tile)},
-                                "light_tile", light_tile.__defaults__, light_tile.__closure__)
-        fn.__qualname__ = f"light_tile_{tile}"
-        fn.__module__ = light_tile.__module__
-        fn.__doc__ = light_tile.__doc__
-        register_jitable(fn)
-        _variants[tile] = fn
-    return fn
+    lines = ["if use_vis:",
+             "    for i in range(cnt):",
+             f"        buf[O_{S}W + i] = {ft}(vis[np.uint64((i0 + i) * nlights + {j})])",
+             "else:",
+             "    for i in range(cnt):",
+             f"        buf[O_{S}W + i] = ONE{sfx}",
+             f"qx = {ft}(lvec[{j}, 0])", f"qy = {ft}(lvec[{j}, 1])", f"qz = {ft}(lvec[{j}, 2])",
+             f"kj = kind[{j}]",
+             "if kj == KIND_DIRECTIONAL:", *per_kind("KIND_DIRECTIONAL"),
+             "elif kj == KIND_POINT_FALLOFF:", *per_kind("KIND_POINT_FALLOFF"),
+             "else:  # a point light (the reference treats any other kind as one)", *per_kind("KIND_POINT")]
+    return "\n".join(" " * indent + line for line in lines)
