@@ -726,8 +726,9 @@ NOTES = """
 - **Underflow.** glibc's vector pow leaves its fast path for lanes whose result is tiny (x**1000 for
   x < 0.7): without care, n = 1000 costs 1.7× n = 1 (the C reference's `powf` shows the same effect).
   `vecmath.power` returns 0 where x**n < 2**-500 (float32: 2**-100), which makes the cost flat in n.
-  `vecmath.exp` (the `exp` of `sg`, `explog`, Beckmann, Ward, Torrance–Sparrow) is built the same way:
-  libmvec's vector exp, 0 below e**-700 (float32: e**-80).
+  `vecmath.exp` (the `exp` of `sg`, `explog`, Beckmann, Ward, Torrance–Sparrow) is built the same way
+  in float64: libmvec's vector exp, 0 below e**-700; in float32 it is inline code (≤ 1.3 ulp), 0 below
+  e**-80.
 - **float32.** The float32 kernels run each formula's float32 variant
   (`shadelab/kernels/_f32.py`): the same function object's bytecode with its float constants, float
   globals/closure values and `np.pi`-style numpy constants retyped as `np.float32`, and its calls to other
@@ -764,10 +765,12 @@ NOTES = """
   this benchmark passed a materialised (n, 3) array of normals, which cost the kernel half its speed).
   Mitsuba's inputs are Dr.Jit arrays, one per component: the target's row gives `eval_fcos` that layout
   (column-major `(n, 3)` arrays, read without deinterleaving); the row-major row is the usual NumPy
-  layout. Beckmann trails Mitsuba: its `exp` is a call of libmvec's vector `exp` (registers saved around
-  the call), where Dr.Jit inlines its own polynomial; and with per-channel parameters LLVM merges the
-  three channels' arithmetic but not their `exp` calls (measured 2026-12-18: three calls of one formula
-  with the same arguments cost 1.46× one call). Inlining every formula at Numba's IR level
+  layout. Beckmann's float32 `exp` is inline code since 2026-12-21 (`shadelab.vecmath`): the call of
+  libmvec's vector `expf` before, which saved and restored the loop's registers, took 42 % of its time
+  in a profile, where Dr.Jit inlines its own polynomial; its D is written with one division (`1/c²`;
+  `1/α²` is a loop constant). With per-channel parameters LLVM merges the three channels' arithmetic but
+  not their calls (measured 2026-12-18: three calls of one formula with the same arguments cost 1.46×
+  one call). Inlining every formula at Numba's IR level
   (`register_jitable(inline="always")`) merges them, but made compilation 3–6× slower and GGX and Blinn
   slower to run, so it is not done. The isotropic Smith Λ is computed from the cosines,
   tan²θ = (1 − c²)/c² (`smith_t2_iso`), not through a tangent frame (the anisotropic form keeps `frame3`).

@@ -309,11 +309,12 @@ def test_vector_pow_matches_numpy():
 
 
 
-@pytest.mark.parametrize("name, ref_fn, lo64, lo32", [("exp", np.exp, -700.0, -80.0),
-                                                       ("exp2", np.exp2, -1000.0, -115.0)])
-def test_vector_exp_matches_numpy_and_vectorises(name, ref_fn, lo64, lo32):
-    """vecmath.exp/exp2 in a loop equal np.exp/np.exp2 (libmvec: ≤ 4 ulp) except below their flush
-    thresholds, where they return 0; the loop calls libmvec's vector version (its name in the code)."""
+@pytest.mark.parametrize("name, ref_fn, lo64, lo32, hi32", [("exp", np.exp, -700.0, -80.0, 88.7229),
+                                                             ("exp2", np.exp2, -1000.0, -115.0, 128.0)])
+def test_vector_exp_matches_numpy_and_vectorises(name, ref_fn, lo64, lo32, hi32):
+    """vecmath.exp/exp2 in a loop equal np.exp/np.exp2 except below their flush thresholds, where they
+    return 0: float64 through libmvec's vector version (≤ 4 ulp; its name in the code), float32 inline
+    (no call; ≤ 2 ulp where 2**k is within float32's exponents, ≤ 1e-6 up to overflow, then inf)."""
     from shadelab import vecmath
 
     fn = getattr(vecmath, name)
@@ -324,19 +325,29 @@ def test_vector_exp_matches_numpy_and_vectorises(name, ref_fn, lo64, lo32):
             out[i] = fn(x[i])
 
     x = np.linspace(-1100.0, 5.0, 4001)
-    for dt, tol, lo in ((np.float64, 1e-15, lo64), (np.float32, 1e-6, lo32)):
-        xs = x.astype(dt)
-        out = np.empty_like(xs)
-        run(xs, out)
-        ref = ref_fn(xs.astype(np.float64))
-        assert out.dtype == dt
-        keep = xs >= lo
-        assert np.all(np.abs(out[keep] - ref[keep]) <= tol * ref[keep])
-        assert np.all(out[~keep] == 0.0)
-        if vecmath.LIBMVEC is not None and vecmath._VARIANTS[f"shadelab_{name}"]:
-            # a call (or an address load for one) of a vector variant, not the keep-alive table entry
-            asm = "".join(run.inspect_asm().values())
-            assert re.search(rf"^\s*(call\w*|movabsq)\s.*_ZGV\w*_{name}f?\b", asm, re.M)
+    xs = x.astype(np.float64)
+    out = np.empty_like(xs)
+    run(xs, out)
+    ref = ref_fn(xs)
+    keep = xs >= lo64
+    assert np.all(np.abs(out[keep] - ref[keep]) <= 1e-15 * ref[keep]) and np.all(out[~keep] == 0.0)
+    asm = run.inspect_asm(run.signatures[0])
+    if vecmath.LIBMVEC is not None and vecmath._VARIANTS[f"shadelab_{name}"]:
+        # a call (or an address load for one) of a vector variant, not the keep-alive table entry
+        assert re.search(rf"^\s*(call\w*|movabsq)\s.*_ZGV\w*_{name}\b", asm, re.M)
+
+    xs = np.concatenate([np.linspace(-130.0, 130.0, 2_000_001), np.arange(-130.0, 130.0)]).astype(np.float32)
+    out = np.empty_like(xs)
+    run(xs, out)
+    ref = ref_fn(xs.astype(np.float64))
+    assert out.dtype == np.float32
+    inner = (xs >= lo32) & (xs <= (88.0 if name == "exp" else 127.0))
+    assert np.all(np.abs(out[inner] - ref[inner]) <= 2 * 2.0**-24 * ref[inner])
+    upper = (xs >= lo32) & (xs < hi32) & (ref < np.finfo(np.float32).max)
+    assert np.all(np.abs(out[upper] - ref[upper]) <= 1e-6 * ref[upper])
+    assert np.all(out[xs < lo32] == 0.0) and np.all(np.isinf(out[xs > hi32]))
+    asm = run.inspect_asm(run.signatures[1])
+    assert not re.search(rf"_ZGV\w*_{name}f\b|\b{name}f\b", asm)  # inline: no libm or libmvec call
     # NaN propagates as in NumPy (the flush selects 0 only below the threshold)
     nan = np.array([np.nan, -np.inf, np.inf])
     for dt in (np.float64, np.float32):

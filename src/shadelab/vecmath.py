@@ -25,16 +25,23 @@ where ``x**n < 2**-500`` (≈ 3e-151; float32: ``2**-100`` ≈ 8e-31) for ``n > 
 ``2**(-500/n)`` (a per-exponent constant that LLVM hoists out of loops) and the result selected.
 The absolute difference from ``np.power`` is below 3e-151 (float32: 8e-31).
 
-:func:`exp` and :func:`exp2` are the same construction for ``np.exp`` and ``np.exp2`` (libmvec
-``_ZGVdN4v_exp`` …, ≤ 4 ulp; exp2's vector versions need glibc ≥ 2.35, and only the variants the
-library has are declared): Numba's ``np.exp`` is a scalar call inside a vector loop, and glibc's
+:func:`exp` and :func:`exp2` are the same construction for ``np.exp`` and ``np.exp2`` in float64
+(libmvec ``_ZGVdN4v_exp`` …, ≤ 4 ulp; exp2's vector versions need glibc ≥ 2.35, and only the variants
+the library has are declared): Numba's ``np.exp`` is a scalar call inside a vector loop, and glibc's
 vector versions also leave their fast path where the result underflows, so the compiled functions
-return 0 for arguments below −700 (float32: −80), i.e. results below 1e-304 (1.8e-35), and for
-exp2 below −1000 (float32: −115).
+return 0 for arguments below −700, i.e. results below 1e-304, and for exp2 below −1000.
+
+In float32 they are inline code instead of a call: ``x = k·ln2 + r`` (Cody & Waite's two-part ln 2),
+``e**r`` by its Taylor polynomial of degree 7 and ``2**k`` written into the exponent field, ≤ 1.3 ulp
+measured (≤ 10 ulp, 6e-7, for x within 0.7 of overflow), 0 below −80 (exp) and −115 (exp2), inf past
+overflow, NaN kept (tests/test_kernels.py). A call of libmvec's 16-lane ``expf`` saves and restores the
+loop's vector registers around it: it took 42 % of the float32 Beckmann evaluation's time (perf,
+2026-12-21, AMD EPYC Zen 5), where Dr.Jit inlines its own polynomial.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
@@ -114,14 +121,14 @@ def power(x, n):
 
 
 def exp(x):
-    """``e ** x`` (``np.exp``); compiled: libm ``exp`` that LLVM may vectorise with libmvec, 0 for
-    x < −700 (float32: x < −80)."""
+    """``e ** x`` (``np.exp``); compiled: libm ``exp`` that LLVM may vectorise with libmvec (float32:
+    inline), 0 for x < −700 (float32: x < −80)."""
     return np.exp(x)
 
 
 def exp2(x):
-    """``2 ** x`` (``np.exp2``); compiled: libm ``exp2`` that LLVM may vectorise with libmvec, 0 for
-    x < −1000 (float32: x < −115)."""
+    """``2 ** x`` (``np.exp2``); compiled: libm ``exp2`` that LLVM may vectorise with libmvec (float32:
+    inline), 0 for x < −1000 (float32: x < −115)."""
     return np.exp2(x)
 
 
@@ -129,7 +136,7 @@ def _install_overloads() -> None:
     """The Numba side: vector-callable libm declarations, intrinsics and the overloads."""
     from llvmlite import ir
     from numba.core import cgutils, types
-    from numba.extending import intrinsic, overload
+    from numba.extending import intrinsic, overload, register_jitable
 
     class _FnAttrs(ir.values.FunctionAttributes):
         """Function attributes that also accept LLVM string attributes (``"key"="value"``)."""
@@ -218,29 +225,78 @@ def _install_overloads() -> None:
 
         return call
 
-    def _overload_flushed(py_fn, name: str, lo64: float, lo32: float) -> None:
-        """Compiled ``py_fn``: the vector-callable libm ``name``, 0 for arguments below lo64 (float32: lo32)."""
-        vcall = _unary_call(name)
+    @intrinsic
+    def _pow2_f32(typingctx, k):
+        """``2**k`` for an int32 ``k`` in [−126, 127]: ``k + 127`` written into a float32's exponent field."""
+        if k != types.int32:
+            return None
 
-        @overload(py_fn)
-        def impl(x):
-            if not isinstance(x, types.Number):
-                return None
-            if x == types.float32:
-                lo = np.float32(lo32)
+        def codegen(context, builder, signature, args):
+            i32 = ir.IntType(32)
+            bits = builder.shl(builder.add(args[0], ir.Constant(i32, 127)), ir.Constant(i32, 23))
+            return builder.bitcast(bits, ir.FloatType())
 
-                def flushed_f32(x):
-                    r = vcall(np.maximum(x, lo))
-                    return np.float32(0.0) if x < lo else r
+        return types.float32(types.int32), codegen
 
-                return flushed_f32
+    f32 = np.float32
+    c0, c1, c2, c3, c4, c5, c6, c7 = (f32(1.0 / math.factorial(k)) for k in range(8))
+    half, kmin, kmax, zero = f32(0.5), f32(-126.0), f32(127.0), f32(0.0)
+    log2e, ln2 = f32(1.0 / np.log(2.0)), f32(np.log(2.0))
+    # Cody & Waite's split of ln 2 (Cody & Waite 1980): ln2_hi = 355/512 has 9 significant bits, so
+    # k·ln2_hi is exact for the |k| ≤ 127 here and x − k·ln2_hi loses nothing
+    ln2_hi, ln2_lo = f32(355.0 / 512.0), f32(np.log(2.0) - 355.0 / 512.0)
 
-            def flushed_f64(x):
-                x = np.float64(x)
-                r = vcall(np.maximum(x, lo64))
-                return 0.0 if x < lo64 else r
+    @register_jitable
+    def _exp_reduced_f32(r, k, x, lo):
+        """``e**r · 2**k`` (``r`` within ±ln2/2 but for the clamped ends; ``k`` integral), 0 where
+        ``x < lo``, NaN where ``x`` is NaN: e**r by its Taylor polynomial of degree 7 (remainder
+        ≤ 0.347⁸/8! ≈ 5e-9 relative), 2**k by the exponent field."""
+        p = ((((((c7 * r + c6) * r + c5) * r + c4) * r + c3) * r + c2) * r + c1) * r + c0
+        v = p * _pow2_f32(np.int32(k))
+        v = zero if x < lo else v
+        return x if x != x else v
 
-            return flushed_f64
+    @overload(exp)
+    def _exp_numba(x):
+        if not isinstance(x, types.Number):
+            return None
+        if x == types.float32:
+            lo = f32(-80.0)
 
-    _overload_flushed(exp, "exp", -700.0, -80.0)
-    _overload_flushed(exp2, "exp2", -1000.0, -115.0)
+            def exp_f32(x):
+                # x = k·ln2 + r, k = round(x / ln2) within float32's exponents (beyond, r grows and the
+                # product overflows to inf as e**x does)
+                k = np.minimum(np.maximum(np.floor(x * log2e + half), kmin), kmax)
+                r = (x - k * ln2_hi) - k * ln2_lo
+                return _exp_reduced_f32(r, k, x, lo)
+
+            return exp_f32
+        vcall = _unary_call("exp")
+
+        def exp_f64(x):
+            x = np.float64(x)
+            r = vcall(np.maximum(x, -700.0))
+            return 0.0 if x < -700.0 else r
+
+        return exp_f64
+
+    @overload(exp2)
+    def _exp2_numba(x):
+        if not isinstance(x, types.Number):
+            return None
+        if x == types.float32:
+            lo = f32(-115.0)
+
+            def exp2_f32(x):
+                k = np.minimum(np.maximum(np.floor(x + half), kmin), kmax)
+                return _exp_reduced_f32((x - k) * ln2, k, x, lo)
+
+            return exp2_f32
+        vcall = _unary_call("exp2")
+
+        def exp2_f64(x):
+            x = np.float64(x)
+            r = vcall(np.maximum(x, -1000.0))
+            return 0.0 if x < -1000.0 else r
+
+        return exp2_f64

@@ -32,12 +32,17 @@ def d_beckmann(cos_h, alpha):
 
     ``D = exp(−tan²θh / α²) / (π α² cos⁴θh)``, ``α`` the RMS slope. 0 for ``cosθh ≤ 0``.
 
+    Written with one division, ``1/c²`` (``1/α²`` is a constant of a loop where α is the same for every
+    pair): ``D = exp((1 − 1/c²)/α²) · (1/c²)² / (π α²)``.
+
     Guard: ``tan²θh = (1 − c²)/c²`` and ``1/c⁴`` blow up at ``c = 0``; ``c²`` is floored at TINY, where
-    ``exp(−1/(TINY α²))`` is exactly 0, so the product is 0, not ``0·inf``.
+    ``exp(−1/(TINY α²))`` is exactly 0, and the product is formed from the left (``0 · 1/c² · 1/c²`` …),
+    so it is 0, not ``0·inf``.
     """
     c2 = np.maximum(cos_h * cos_h, TINY)
-    a2 = alpha * alpha
-    d = exp((c2 - 1.0) / (c2 * a2)) / (np.pi * a2 * c2 * c2)
+    inv_c2 = 1.0 / c2
+    inv_a2 = 1.0 / (alpha * alpha)
+    d = exp((1.0 - inv_c2) * inv_a2) * inv_c2 * inv_c2 * (inv_a2 * (1.0 / np.pi))
     return select(cos_h > 0.0, d, 0.0)
 
 
