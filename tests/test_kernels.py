@@ -692,6 +692,20 @@ def test_the_tile_size_is_10_kib_of_buffers_within_the_l1_data_cache():
     assert TILE in (32, 64, 128, 256, 512, 1024, 2048, 4096) and TILE_F32 == 2 * TILE
 
 
+def test_a_changed_parameter_value_is_used_by_the_next_call():
+    """The kernels keep a model's parameter matrix and grey mask between calls (with the values' bytes):
+    a value changed in place, or replaced, is read by the next call, grey or coloured."""
+    m = shadelab.get_model("blinn", kd=0.4, ks=0.5, n=20.0)
+    L, V = _pairs(300, 5)
+    N = np.array([0.0, 0.0, 1.0])
+    assert _rel(eval_fcos(m, N, L, V), m.fcos(N, L, V)) <= 1e-12
+    m.values["n"][:] = 80.0  # in place
+    m.values["kd"] = np.array([0.1, 0.2, 0.3])  # replaced, now coloured
+    got = eval_fcos(m, N, L, V)
+    ref = shadelab.get_model("blinn", kd=[0.1, 0.2, 0.3], ks=0.5, n=80.0).fcos(N, L, V)
+    assert _rel(got, ref) <= 1e-12 and _rel(got, m.fcos(N, L, V)) <= 1e-12
+
+
 def test_eval_into_a_given_result_array():
     """``out=``: the result is written into the array given (row-major or, for component arrays,
     column-major), with the values of a new result; a wrong shape, dtype or layout is one ValueError."""

@@ -191,13 +191,36 @@ def _run(fn, n_items: int, *args) -> None:
         f.result()
 
 
+def _prepared(model) -> tuple[tuple[bool, ...], dict]:
+    """``(grey mask, {dtype: parameter matrix})`` of ``model``, made once for its current parameter
+    values: kept on the model with the values' bytes, so a changed value (the model's arrays are the
+    user's to change) makes them anew. A 10⁶-pair evaluation spent ≈ 25 µs a call building them (5 %
+    of its time on two threads)."""
+    key = b"".join(model.values[p.name].tobytes() for p in model.family.params)
+    hit = model.__dict__.get("_kernel_prep")
+    if hit is None or hit[0] != key:
+        unread = model.family.unread_params(dict(model.options))
+        P = model.param_matrix()
+        same = (P == P[0]).all(axis=0) if P.size else ()
+        grey = tuple(p.name in unread or bool(g) for p, g in zip(model.family.params, same, strict=True))
+        hit = model._kernel_prep = (key, (grey, {np.dtype(np.float64): P}))
+    return hit[1]
+
+
 def _grey(model) -> tuple[bool, ...]:
     """Per parameter: the same value on the three channels, or not read by the formula with the model's
     options (``ModelFamily.unread_params``): the kernels read it from channel 0."""
-    unread = model.family.unread_params(dict(model.options))
-    P = model.param_matrix()
-    same = (P == P[0]).all(axis=0) if P.size else ()
-    return tuple(p.name in unread or bool(g) for p, g in zip(model.family.params, same, strict=True))
+    return _prepared(model)[0]
+
+
+def _param_matrix(model, dt) -> np.ndarray:
+    """``model.param_matrix(dt)`` (C-contiguous, the kernels' input), made once (:func:`_prepared`); the
+    kernels only read it."""
+    matrices = _prepared(model)[1]
+    P = matrices.get(np.dtype(dt))
+    if P is None:
+        P = matrices[np.dtype(dt)] = np.ascontiguousarray(model.param_matrix(dt))
+    return P
 
 
 def kernels_for(model):
@@ -398,7 +421,7 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     else:
         vis = np.ones((1, 1), dtype=dt)
     amb = np.array(np.broadcast_to(np.asarray(ambient_term, dtype=dt), (3,)), dtype=dt)
-    params = np.ascontiguousarray(model.param_matrix(dt))  # the passes take a C-contiguous matrix
+    params = _param_matrix(model, dt)  # the passes take a C-contiguous matrix
     if out is None:
         out = np.empty((n, 3), dtype=dt)
     elif out.shape != (n, 3) or out.dtype != dt or not out.flags.c_contiguous:
@@ -461,7 +484,7 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
     flat = out.reshape(-1) if mono or not soa else out.T.reshape(-1)
     name = eval_name(n_uniform, bool(assume_unit), divide, soa, mono) + ("_f32" if dt is np.float32 else "")
     mod = kernel_module(model.family, model.options, grey)  # kernels_for, the grey mask computed once
-    params = model.param_matrix(dt)
+    params = _param_matrix(model, dt)
     n_chunks = (n + CHUNK - 1) // CHUNK
     k = threads()
     if k > 1 and n_chunks >= PAR_MIN_CHUNKS and _prange_ok():
