@@ -63,17 +63,18 @@ def with_power(model, power_name: str):
 # ------------------------------------------------------------------------------------------------
 
 
-def best_of(cases: dict, repeats: int, budget_s: float = 20.0) -> dict[str, float]:
+def best_of(cases: dict, repeats: int, budget_s: float = 20.0, rounds: list | None = None) -> dict[str, float]:
     """Best time of each callable, running them in rotation (interleaved) ``repeats`` times.
 
     A case slower than ``budget_s / repeats`` per call is run fewer times (at least once more after
-    its warm-up).
+    its warm-up). ``rounds``: a list that receives each rotation's times (a dict of the cases it ran).
     """
     for fn in cases.values():  # warm-up: compile, page in
         fn()
     best = {k: np.inf for k in cases}
     spent = dict.fromkeys(cases, 0.0)
     for _ in range(repeats):
+        times = {}
         for k, fn in cases.items():
             if spent[k] > budget_s and np.isfinite(best[k]):
                 continue
@@ -82,7 +83,17 @@ def best_of(cases: dict, repeats: int, budget_s: float = 20.0) -> dict[str, floa
             dt = time.perf_counter() - t0
             spent[k] += dt
             best[k] = min(best[k], dt)
+            times[k] = dt
+        if rounds is not None:
+            rounds.append(times)
     return best
+
+
+def rotation_ratio(rounds: list, a, b) -> float:
+    """The median over rotations of ``t(a) / t(b)`` measured in the same rotation (milliseconds apart):
+    on a shared machine the best times of two cases can fall in different phases of its speed."""
+    ratios = [r[a] / r[b] for r in rounds if a in r and b in r]
+    return float(np.median(ratios)) if ratios else float("nan")
 
 
 #: the CPU features that decide vector widths (lscpu's flags, in this order)
@@ -587,12 +598,14 @@ def bench_powers(width, height, repeats):
     names = list(SPEC_POWERS)
     for name in names:
         gb, k = (small, scale) if name in GROWING else (g, 1.0)
-        # the three exponents interleaved in one rotation: load changes hit all three alike
+        # the three exponents interleaved in one rotation: load changes hit all three alike; the ratio is
+        # the median of the rotations' own ratios (the best times alone moved it by 20 % between runs)
+        rounds = []
         best = best_of({n: gb.kernel(blinn_model(gb.mat, n, name)) for n in (1.0, 100.0, 1000.0)}, repeats,
-                       budget_s=5.0)
+                       budget_s=5.0, rounds=rounds)
         times = {n: k * t for n, t in best.items()}
         rows.append({"power": name, "exact": SPEC_POWERS[name].exact, "summary": SPEC_POWERS[name].summary,
-                     "t": times, "flat": times[1000.0] / times[1.0]})
+                     "t": times, "flat": rotation_ratio(rounds, 1000.0, 1.0)})
     ref = next(r for r in rows if r["power"] == "pow")["t"][100.0]
     for r in rows:
         r["vs_pow"] = ref / r["t"][100.0]
@@ -1036,7 +1049,8 @@ def report(env, res, quick) -> str:
         add(f"## 3. Specular powers inside the same kernel (blinn, {w}×{h}, 4 lights, float32)")
         add("")
         add(f"Rows marked * ({', '.join(GROWING)}): measured on every {SUBSAMPLE}th row of the same frame and "
-            "scaled to the full frame.")
+            "scaled to the full frame. Times are the best of the rotations (the three exponents one after "
+            "another in each); t(1000)/t(1) is the median of the rotations' own ratios.")
         add("")
         add("| power | exact | t(n=1) | t(n=100) | t(n=1000) | t(1000)/t(1) | speed vs pow (n=100) |")
         add("|---|---|---|---|---|---|---|")
