@@ -256,47 +256,34 @@ def _install_overloads() -> None:
         v = zero if x < lo else v
         return x if x != x else v
 
-    @overload(exp)
-    def _exp_numba(x):
-        if not isinstance(x, types.Number):
-            return None
-        if x == types.float32:
-            lo = f32(-80.0)
+    def exp_f32(x):
+        # x = k·ln2 + r, k = round(x / ln2) within float32's exponents (beyond, r grows and the product
+        # overflows to inf as e**x does)
+        k = np.minimum(np.maximum(np.floor(x * log2e + half), kmin), kmax)
+        return _exp_reduced_f32((x - k * ln2_hi) - k * ln2_lo, k, x, f32(-80.0))
 
-            def exp_f32(x):
-                # x = k·ln2 + r, k = round(x / ln2) within float32's exponents (beyond, r grows and the
-                # product overflows to inf as e**x does)
-                k = np.minimum(np.maximum(np.floor(x * log2e + half), kmin), kmax)
-                r = (x - k * ln2_hi) - k * ln2_lo
-                return _exp_reduced_f32(r, k, x, lo)
+    def exp2_f32(x):
+        k = np.minimum(np.maximum(np.floor(x + half), kmin), kmax)
+        return _exp_reduced_f32((x - k) * ln2, k, x, f32(-115.0))
 
-            return exp_f32
-        vcall = _unary_call("exp")
+    def _overload_exp(py_fn, name: str, lo64: float, impl_f32) -> None:
+        """Compiled ``py_fn``: ``impl_f32`` in float32 (inline); in float64 the vector-callable libm
+        ``name``, 0 for arguments below ``lo64``."""
+        vcall = _unary_call(name)
 
-        def exp_f64(x):
-            x = np.float64(x)
-            r = vcall(np.maximum(x, -700.0))
-            return 0.0 if x < -700.0 else r
+        @overload(py_fn)
+        def impl(x):
+            if not isinstance(x, types.Number):
+                return None
+            if x == types.float32:
+                return impl_f32
 
-        return exp_f64
+            def flushed_f64(x):
+                x = np.float64(x)
+                r = vcall(np.maximum(x, lo64))
+                return 0.0 if x < lo64 else r
 
-    @overload(exp2)
-    def _exp2_numba(x):
-        if not isinstance(x, types.Number):
-            return None
-        if x == types.float32:
-            lo = f32(-115.0)
+            return flushed_f64
 
-            def exp2_f32(x):
-                k = np.minimum(np.maximum(np.floor(x + half), kmin), kmax)
-                return _exp_reduced_f32((x - k) * ln2, k, x, lo)
-
-            return exp2_f32
-        vcall = _unary_call("exp2")
-
-        def exp2_f64(x):
-            x = np.float64(x)
-            r = vcall(np.maximum(x, -1000.0))
-            return 0.0 if x < -1000.0 else r
-
-        return exp2_f64
+    _overload_exp(exp, "exp", -700.0, exp_f32)
+    _overload_exp(exp2, "exp2", -1000.0, exp2_f32)
