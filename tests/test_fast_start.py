@@ -251,3 +251,26 @@ def test_fit_help_states_the_fitting_defaults():
     assert fit.DEFAULT_GRID == fitting.DEFAULT_GRID
     text = _help(["fit", "--help"])["help"]
     assert "l2_cosine, l2_log, image" in text and "[default: 80.0]" in text and "[default: 16]" in text
+
+
+def test_the_console_script_exits_quickly_with_the_command_status(tmp_path):
+    """``entry`` (the console script) ends the process without the interpreter's teardown once the
+    command has returned: the status is the command's (0, or 2 and one error line for a user mistake),
+    the output is complete and the exit handlers have run."""
+    script = tmp_path / "s.py"
+    script.write_text(textwrap.dedent(f"""
+        import atexit, sys
+        atexit.register(lambda: open({str(tmp_path / "handler_ran")!r}, "w").close())
+        sys.argv = ["shadelab"] + sys.argv[1:]
+        from shadelab.surfaces.cli import entry
+        entry()
+    """))
+    ok = subprocess.run([sys.executable, str(script), "models"], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "ggx" in ok.stdout and ok.stderr == ""
+    assert (tmp_path / "handler_ran").exists()
+    (tmp_path / "handler_ran").unlink()
+    bad = subprocess.run([sys.executable, str(script), "render", "--width", "-5", "-o", str(tmp_path / "x.png")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == ["error: --width must be at least 1 pixel, got -5"]
+    assert not (tmp_path / "x.png").exists() and (tmp_path / "handler_ran").exists()

@@ -126,5 +126,47 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(130) from None
 
 
+def _only_idle_threads() -> bool:
+    """Whether no thread is left but this one, daemons and the kernels' pool threads (idle once
+    :func:`main` has returned)."""
+    import threading
+
+    return all(t is threading.main_thread() or t.daemon or t.name.startswith("shadelab-kernel")
+               for t in threading.enumerate())
+
+
+def entry() -> None:
+    """The console script: :func:`main`, then a quick exit.
+
+    Once a command has returned and only this thread is left, the exit handlers run (logging, temporary
+    folders, ``atexit``) and the process ends without the interpreter's own teardown of its ≈ 1,500
+    modules, Numba's compiled code and LLVM, which writes nothing and took ≈ 1 s after a report (measured
+    2026-12-21, AMD EPYC: a tenth of ``analyze --quick``). Where a thread is still at work, or the exit
+    handlers cannot be run first, the exit is the usual one."""
+    import atexit
+    import os
+
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    run_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_handlers is None or not _only_idle_threads():
+        raise SystemExit(code)
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):  # as Python does: the message on stderr, status 1
+        print(code, file=sys.stderr)
+        code = 1
+    run_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (``shadelab … | head``): nothing more to say
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    main()
+    entry()
