@@ -165,9 +165,16 @@ def threads() -> int:
 PARTS_PER_THREAD = 16
 
 
-def _run(fn, n_items: int, *args) -> None:
+#: points of a shade call per part at least (:func:`_run`'s ``grain``): a part costs ≈ 9 µs of Python
+#: and Numba dispatch under the GIL. Measured 2026-12-21 (AMD EPYC, Lyon γ = 16, float32, 4 lights, in
+#: alternation with C): at 480×270 32 parts read 0.56× C, 8 parts 0.79×; at 1080p 32 parts are best
+SHADE_POINTS_PER_PART = 16384
+
+
+def _run(fn, n_items: int, *args, grain: int = 1) -> None:
     """Run ``fn(*args, a, b)`` over contiguous ranges of items covering [0, n_items) on ``threads()``
-    threads, :data:`PARTS_PER_THREAD` ranges a thread, each thread taking the next range when it is done.
+    threads, up to :data:`PARTS_PER_THREAD` ranges a thread and ``grain`` items a range at least (but a
+    range a thread), each thread taking the next range when it is done.
 
     The compiled kernels release the GIL; each item (a tile of points, a direction pair) is computed
     by one thread the same way whatever the split, so results do not depend on the thread count.
@@ -176,7 +183,7 @@ def _run(fn, n_items: int, *args) -> None:
     if k == 1:
         fn(*args, 0, n_items)
         return
-    parts = min(n_items, k * PARTS_PER_THREAD)
+    parts = max(k, min(n_items, k * PARTS_PER_THREAD, n_items // max(1, grain)))
     bounds = [n_items * i // parts for i in range(parts + 1)]
     taken = itertools.count()  # next() on it is atomic under the GIL
 
@@ -432,7 +439,7 @@ def shade_points(model, P, N, *, eye=None, V=None, lights=((), (), ()), ambient_
     frame, lpass = _shade_kernel(kernels_for(model), dt, m)
     args = (P.reshape(-1), N.reshape(-1), Va.reshape(-1), eye_a, eye is not None, kind, vec, inten,
             vis.reshape(-1), visibility is not None, params, amb, out.reshape(-1), lpass)
-    _run(frame, ntiles, *args)
+    _run(frame, ntiles, *args, grain=SHADE_POINTS_PER_PART // tile)
     return out
 
 
