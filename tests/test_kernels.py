@@ -356,6 +356,47 @@ def test_vector_exp_matches_numpy_and_vectorises(name, ref_fn, lo64, lo32, hi32)
         assert np.isnan(out[0]) and out[1] == 0.0 and out[2] == np.inf
 
 
+def test_compiled_maximum_minimum_equal_numpy_and_are_one_instruction_with_a_constant():
+    """vecmath.maximum/minimum compiled equal np.maximum/np.minimum on every pair of special and ordinary
+    values but the sign of a zero tie (NaN propagates from either side); with a constant operand the
+    vectorised float32 loop is vmaxps/vminps with no NaN test (x86-64 with AVX-512 or AVX), and the
+    float32 variant of a formula calls them for its np.maximum."""
+    from shadelab import vecmath
+
+    @numba.njit
+    def run(x, y, hi, lo):
+        for i in range(x.shape[0]):
+            hi[i] = vecmath.maximum(x[i], y[i])
+            lo[i] = vecmath.minimum(x[i], y[i])
+
+    vals = np.array([np.nan, -np.inf, -1.5, -0.0, 0.0, 1e-30, 2.0, np.inf])
+    x, y = (a.ravel() for a in np.meshgrid(vals, vals))
+    for dt in (np.float64, np.float32):
+        xs, ys = x.astype(dt), y.astype(dt)
+        hi, lo = np.empty_like(xs), np.empty_like(xs)
+        run(xs, ys, hi, lo)
+        for got, ref in ((hi, np.maximum(xs, ys)), (lo, np.minimum(xs, ys))):
+            assert got.dtype == dt and np.array_equal(got, ref, equal_nan=True)
+
+    @numba.njit(fastmath={"contract", "afn", "arcp"})
+    def floor(x, out):
+        for i in range(x.shape[0]):
+            out[i] = vecmath.maximum(x[i], np.float32(1e-12)) + vecmath.minimum(x[i], np.float32(2.0))
+
+    xs = np.array([np.nan, -1.0, 0.5, 3.0] * 64, dtype=np.float32)
+    out = np.empty_like(xs)
+    floor(xs, out)
+    assert np.array_equal(out, np.maximum(xs, np.float32(1e-12)) + np.minimum(xs, np.float32(2.0)), equal_nan=True)
+    asm = floor.inspect_asm(floor.signatures[0])
+    if "ymm" in asm or "zmm" in asm:  # a vector loop (an AVX target)
+        assert re.search(r"\bvmaxps\b", asm) and re.search(r"\bvminps\b", asm)
+        assert not re.search(r"\bvcmpunordps\b", asm)
+    from shadelab.terms.microfacet import d_beckmann
+
+    assert float32_variant(d_beckmann).__globals__["np"].maximum is vecmath.maximum
+    assert d_beckmann.__globals__["np"] is np  # the float64 formula is numpy's own
+
+
 # --- float32 variants and unit-direction evaluation ------------------------------------------------
 
 _DOUBLE_ARITH = re.compile(r"= f(?:add|sub|mul|div|neg)(?: [a-z]+)* (?:<\d+ x )?double")

@@ -11,7 +11,10 @@ same function object then runs
    ``__array_ufunc__`` and ``np.where`` through ``__array_function__``.
 
 :func:`power` and :func:`exp` are ``x**n`` and ``e**x`` that compiled loops can vectorise
-(:mod:`shadelab.vecmath`); formulas use them instead of ``**`` and ``np.exp``.
+(:mod:`shadelab.vecmath`); formulas use them instead of ``**`` and ``np.exp``. :func:`maximum` and
+:func:`minimum` are ``np.maximum``/``np.minimum`` compiled to one instruction where an operand is a
+constant (the float32 kernels use them for every ``np.maximum`` of a formula,
+:mod:`shadelab.kernels._f32`).
 
 Formulas must be branch-free in their varying inputs: a data-dependent choice is a :func:`select`,
 never an ``if``. Control flow is allowed on parameters only through :func:`to_int` (for example the
@@ -41,10 +44,10 @@ import threading
 import numpy as np
 
 from shadelab import vecmath
-from shadelab.vecmath import exp, exp2, power
+from shadelab.vecmath import exp, exp2, maximum, minimum, power
 
-__all__ = ["formula", "primitive", "PRIMITIVES", "select", "erf", "to_int", "power", "exp", "exp2", "TINY",
-           "jit_overload", "jit_ready"]
+__all__ = ["formula", "primitive", "PRIMITIVES", "select", "erf", "to_int", "power", "exp", "exp2", "maximum",
+           "minimum", "TINY", "jit_overload", "jit_ready"]
 
 #: Smallest denominator used by guards. Chosen so that ``1 / TINY`` and its square stay finite in
 #: float32 (``1e-18`` would overflow float32 when squared), while being far below any meaningful
@@ -114,7 +117,7 @@ def jit_ready() -> None:
 
 #: Primitives: functions with one implementation per use (NumPy here, a Numba overload beside it),
 #: typed by their arguments in compiled code; :mod:`shadelab.kernels._f32` keeps them as they are.
-PRIMITIVES: set = {power, exp, exp2}
+PRIMITIVES: set = {power, exp, exp2, maximum, minimum}
 
 
 def primitive(fn):

@@ -46,7 +46,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["power", "exp", "exp2", "LIBMVEC", "jit_setup"]
+__all__ = ["power", "exp", "exp2", "maximum", "minimum", "LIBMVEC", "jit_setup"]
 
 
 def _setup() -> str | None:
@@ -132,6 +132,17 @@ def exp2(x):
     return np.exp2(x)
 
 
+def maximum(x, y):
+    """``np.maximum`` (NaN propagates); compiled, on two floats of one type: LLVM's ``llvm.maximum``,
+    one ``vmaxps`` where the other operand is a constant (see the module notes)."""
+    return np.maximum(x, y)
+
+
+def minimum(x, y):
+    """``np.minimum`` (NaN propagates); compiled, on two floats of one type: LLVM's ``llvm.minimum``."""
+    return np.minimum(x, y)
+
+
 def _install_overloads() -> None:
     """The Numba side: vector-callable libm declarations, intrinsics and the overloads."""
     from llvmlite import ir
@@ -191,7 +202,7 @@ def _install_overloads() -> None:
             def power_f32(x, n):
                 # results below 2**-100 are returned as 0 (see the module docstring: underflow slow path)
                 lo = np.exp2(np.float32(-100.0) / n) if n > np.float32(1.0) else np.float32(0.0)
-                r = _vpow(np.maximum(x, lo), n)
+                r = _vpow(maximum(x, lo), n)
                 return np.float32(0.0) if x < lo else r
 
             return power_f32
@@ -201,7 +212,7 @@ def _install_overloads() -> None:
             n = np.float64(n)
             # results below 2**-500 are returned as 0 (see the module docstring: underflow slow path)
             lo = np.exp2(-500.0 / n) if n > 1.0 else 0.0
-            r = _vpow(np.maximum(x, lo), n)
+            r = _vpow(maximum(x, lo), n)
             return 0.0 if x < lo else r
 
         return power_f64
@@ -259,11 +270,11 @@ def _install_overloads() -> None:
     def exp_f32(x):
         # x = k·ln2 + r, k = round(x / ln2) within float32's exponents (beyond, r grows and the product
         # overflows to inf as e**x does)
-        k = np.minimum(np.maximum(np.floor(x * log2e + half), kmin), kmax)
+        k = minimum(maximum(np.floor(x * log2e + half), kmin), kmax)
         return _exp_reduced_f32((x - k * ln2_hi) - k * ln2_lo, k, x, f32(-80.0))
 
     def exp2_f32(x):
-        k = np.minimum(np.maximum(np.floor(x + half), kmin), kmax)
+        k = minimum(maximum(np.floor(x + half), kmin), kmax)
         return _exp_reduced_f32((x - k) * ln2, k, x, f32(-115.0))
 
     def _overload_exp(py_fn, name: str, lo64: float, impl_f32) -> None:
@@ -280,10 +291,38 @@ def _install_overloads() -> None:
 
             def flushed_f64(x):
                 x = np.float64(x)
-                r = vcall(np.maximum(x, lo64))
+                r = vcall(maximum(x, lo64))
                 return 0.0 if x < lo64 else r
 
             return flushed_f64
+
+    def _overload_minmax(py_fn, name: str, np_fn) -> None:
+        """Compiled ``py_fn``: ``llvm.<name>`` with no-signed-zeros on two floats of one type, else
+        ``np_fn`` as Numba compiles it."""
+
+        @intrinsic
+        def call(typingctx, x, y):
+            if not (isinstance(x, types.Float) and x == y):
+                return None
+
+            def codegen(context, builder, signature, args):
+                ty = args[0].type
+                fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ty, [ty, ty]),
+                                                    f"llvm.{name}.{'f32' if ty == ir.FloatType() else 'f64'}")
+                return builder.call(fn, args, fastmath=("nsz",))
+
+            return x(x, y), codegen
+
+        @overload(py_fn)
+        def impl(x, y):
+            if isinstance(x, types.Float) and x == y:
+                return lambda x, y: call(x, y)
+            if isinstance(x, types.Number) and isinstance(y, types.Number):
+                return lambda x, y: np_fn(x, y)
+            return None
+
+    _overload_minmax(maximum, "maximum", np.maximum)
+    _overload_minmax(minimum, "minimum", np.minimum)
 
     _overload_exp(exp, "exp", -700.0, exp_f32)
     _overload_exp(exp2, "exp2", -1000.0, exp2_f32)

@@ -438,7 +438,7 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
             lines += [
                 "# f = fcos / cos(theta_i); guard: undefined at and below the horizon, where f is 0",
                 f"nl = dot3{sfx}(nx, ny, nz, lx, ly, lz)",
-                f"den = np.maximum(nl, TINY{sfx})",
+                f"den = maximum(nl, TINY{sfx})",
                 *(f"f{c} = select(nl > TINY{sfx}, f{c} / den, ZERO{sfx})" for c in range(1 if mono else 3))]
         # the store's index of the loads' unsigned type (a signed one here kept the loop from vectorising)
         one = "out[k] = f0" if soa else "out[np.uint64(t)] = f0"
@@ -616,7 +616,7 @@ from numba import njit, prange
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
-from shadelab.mathops import TINY, select
+from shadelab.mathops import TINY, maximum, select
 from shadelab.models.registry import get_family
 
 # the registry's own formula object; inline="always" inlines it at Numba-IR level, so the loops
