@@ -371,21 +371,30 @@ def _mitsuba(n_pairs, repeats, alpha, distribution="ggx", conductor=False):
 MITSUBA_ROUNDS = 5
 
 
-#: alternations of (Mitsuba, every shadelab case) in one process, each the best of 3 calls: the ratio is
-#: the median over the alternations of Mitsuba's time / the case's, measured milliseconds apart (on a
-#: shared machine one round of the subprocess method's seconds-apart runs read 0.35× to 2.4×)
+#: alternations of (Mitsuba, every shadelab case) in one process: the ratio is the median over the
+#: alternations of Mitsuba's time / the case's, measured milliseconds apart (on a shared machine one
+#: round of the subprocess method's seconds-apart runs read 0.35× to 2.4×)
 ALTERNATIONS = 30
 #: the pause before each contender's calls in an alternation: Dr.Jit's worker threads spin for a few
 #: milliseconds after a call (2 × 10 ms of CPU in the 200 ms after one), which slowed the next
 #: contender's two threads (measured: shadelab's median 3.3 ms right after Mitsuba, 2.2 ms 2 ms later)
 PAUSE_S = 0.03
+#: calls of a contender after the pause: the first :data:`WARMUP_CALLS` are its warm-up (timed, reported
+#: as "after a pause"), the best of the rest its steady-state time. The first calls after an idle pause
+#: pay for the machine's wake-up, not the kernel's work, and for both contenders: measured 2026-12-21 (AMD
+#: EPYC, 2 threads, GGX on 10⁶ pairs), the medians of calls 1..6 after a 30 ms pause were 1.73, 1.20, 0.87,
+#: 0.69, 0.63, 0.60 ms for one shadelab case, 1.41, 1.04, 0.79, 0.68, 0.64, 0.67 ms for another on the same
+#: data; the best of calls 1–3 then measured mostly the wake-up
+CALLS = 5
+WARMUP_CALLS = 2
 
 
 def _against_mitsuba(cases: dict, spec: dict, repeats: int, n_pairs: int, label: str):
     """Rows of ``cases`` against Mitsuba's ``eval`` of ``spec`` (``alpha``, and ``distribution`` or
     ``conductor``, as :func:`_mitsuba` takes them): each case's best time and ``vs_mitsuba``, the median of
     the per-alternation ratios (:data:`ALTERNATIONS` alternations in this process, where Mitsuba imports
-    here; else :data:`MITSUBA_ROUNDS` rounds of a Mitsuba subprocess, :func:`_against_mitsuba_rounds`).
+    here: steady state, and ``vs_mitsuba_after_pause`` of the first :data:`WARMUP_CALLS` calls; else
+    :data:`MITSUBA_ROUNDS` rounds of a Mitsuba subprocess, :func:`_against_mitsuba_rounds`).
     Returns the rows and Mitsuba's result (``method`` says which)."""
     from benchmarks.mitsuba_ggx import MitsubaUnavailable, mitsuba_ggx_eval
 
@@ -404,27 +413,29 @@ def _against_mitsuba(cases: dict, spec: dict, repeats: int, n_pairs: int, label:
     warmup = time.perf_counter() - t0
     mean_eval = float(np.asarray(value[0], dtype=np.float64).mean())
     contenders = {"Mitsuba": call, **cases}
-    times = {k: [] for k in contenders}
+    times = {k: [] for k in contenders}  # per alternation: (best of the first WARMUP_CALLS, best of the rest)
     for _ in range(ALTERNATIONS):
         for k, fn in contenders.items():
             time.sleep(PAUSE_S)
-            t = np.inf
-            for _ in range(3):
+            ts = []
+            for _ in range(CALLS):
                 t0 = time.perf_counter()
                 fn()
-                t = min(t, time.perf_counter() - t0)
-            times[k].append(t)
+                ts.append(time.perf_counter() - t0)
+            times[k].append((min(ts[:WARMUP_CALLS]), min(ts[WARMUP_CALLS:])))
     tm = np.array(times.pop("Mitsuba"))
     rows = []
     for k, ts in times.items():
-        r = tm / np.array(ts)
-        rows.append({"case": k, "seconds": min(ts), "mpairs_s": n_pairs / min(ts) / 1e6,
+        ts = np.array(ts)
+        r, r_first = tm[:, 1] / ts[:, 1], tm[:, 0] / ts[:, 0]
+        rows.append({"case": k, "seconds": float(ts[:, 1].min()), "mpairs_s": n_pairs / ts[:, 1].min() / 1e6,
                      "vs_mitsuba": float(np.median(r)), "quartiles": (float(np.percentile(r, 25)),
-                                                                      float(np.percentile(r, 75)))})
-    mi = {**info, "seconds": float(tm.min()), "median_seconds": float(np.median(tm)), "warmup_seconds": warmup,
-          "mean_eval": mean_eval, "python": "this Python", "method": "alternating"}
+                                                                      float(np.percentile(r, 75))),
+                     "vs_mitsuba_after_pause": float(np.median(r_first))})
+    mi = {**info, "seconds": float(tm[:, 1].min()), "median_seconds": float(np.median(tm[:, 1])),
+          "warmup_seconds": warmup, "mean_eval": mean_eval, "python": "this Python", "method": "alternating"}
     rows.append({"case": label.format(**mi), "seconds": mi["seconds"], "mpairs_s": n_pairs / mi["seconds"] / 1e6,
-                 "vs_mitsuba": 1.0})
+                 "vs_mitsuba": 1.0, "vs_mitsuba_after_pause": 1.0})
     return rows, mi
 
 
@@ -888,8 +899,14 @@ def _pairs_table(rows, against: str | None) -> list[str]:
     """Markdown rows of a direction-pair benchmark (time, M pairs/s, and the ratio to ``against`` if given)."""
     out = ["| contender | time | M pairs/s |" + (f" throughput vs {against} |" if against else ""),
            "|---|---|---|" + ("---|" if against else "")]
+    pause = against and any("vs_mitsuba_after_pause" in r for r in rows)
+    if pause:
+        out[0] += " the first calls after a pause |"
+        out[1] += "---|"
     out += [f"| {r['case']} | {_fmt_t(r['seconds'])} | {r['mpairs_s']:.1f} |"
-            + (f" {r['vs_mitsuba']:.2f}× |" if against else "") for r in rows]
+            + (f" {r['vs_mitsuba']:.2f}× |" if against else "")
+            + ((f" {r['vs_mitsuba_after_pause']:.2f}× |" if "vs_mitsuba_after_pause" in r else " |") if pause else "")
+            for r in rows]
     return out + [""]
 
 
@@ -900,9 +917,12 @@ def _mitsuba_method(mi: dict, rows: list[dict]) -> str:
 
     if mi.get("method") == "alternating":
         return (f"Mitsuba and every shadelab row ran in alternation in this process, {ALTERNATIONS} times, each "
-                f"the best of 3 calls after a pause of {PAUSE_S * 1e3:.0f} ms (Dr.Jit's workers spin for a few ms "
-                f"after a call; Mitsuba's median {_fmt_t(mi['median_seconds'])}); a time is the best of "
-                "all, a ratio the median of the alternations' own ratios (the machine's speed drifts; quartiles: "
+                f"{CALLS} calls after a pause of {PAUSE_S * 1e3:.0f} ms (Dr.Jit's workers spin for a few ms after a "
+                f"call): the best of the first {WARMUP_CALLS} is the time after a pause (the machine waking up: "
+                "caches, threads), the best of the other "
+                f"{CALLS - WARMUP_CALLS} the steady state (Mitsuba's median {_fmt_t(mi['median_seconds'])}); a "
+                "time is the best steady state of all, a ratio the median of the alternations' own ratios (the "
+                "machine's speed drifts; quartiles of the steady-state ratios: "
                 + "; ".join(f"{short(r['case'])}: {r['quartiles'][0]:.2f}–{r['quartiles'][1]:.2f}" for r in rows)
                 + ").")
     return (f"Times are the best over {len(mi['round_seconds'])} rounds of (shadelab, Mitsuba, shadelab); the "

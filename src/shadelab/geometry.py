@@ -28,10 +28,13 @@ def dot3(ax, ay, az, bx, by, bz):
 def normalize3(x, y, z):
     """``v / |v|`` from components; a zero-length vector stays zero.
 
-    Guard: ``1 / sqrt(0)`` would be inf and ``0 · inf`` NaN, so the length is floored at 1e-30
-    (vectors shorter than that count as zero; ``1e30`` still fits float32).
+    Guard: ``1 / sqrt(0)`` would be inf and ``0 · inf`` NaN, so the squared length is floored at 1e-30
+    (a vector shorter than 1e-15 is scaled by 1e15 rather than normalised, and a zero vector stays zero;
+    1e-30 and 1e15 are normal float32 numbers). Floored before the square root, so that ``1/sqrt`` is one
+    reciprocal square root: in the float32 kernels (``arcp``) the hardware estimate and a Newton step,
+    where a floor on the length needed a square root, a comparison and a division.
     """
-    inv = 1.0 / np.maximum(np.sqrt(x * x + y * y + z * z), 1e-30)
+    inv = 1.0 / np.sqrt(np.maximum(x * x + y * y + z * z, 1e-30))
     return x * inv, y * inv, z * inv
 
 
