@@ -318,14 +318,20 @@ def bench_forms(width, height, repeats, threads):
         cases[(label, "kernel")] = g.kernel(m)
         cases[(label, "C")] = (lambda clib=clib, key=key: baselines.shade_c(clib, g.P, g.N, threads=threads,
                                                                             out=g.out, form=key, **args))
-    t = best_of(cases, repeats)
+    rounds = []
+    t = best_of(cases, repeats, rounds=rounds)
     rows, errors = [], {}
     for label, (_power, clib, key) in forms.items():
-        tc = t[(label, "C")]
+        # ratios: medians of each rotation's own ratio (cases milliseconds apart): the best times of two
+        # cases can fall in different phases of a shared machine's speed (from best times, Lyon's
+        # shade()/kernel read 1.49 in a make bench of 2026-12-21 and 1.04 in a run ten minutes before)
+        def ratio(a, b, label=label):
+            return rotation_ratio(rounds, (label, a), (label, b))
+
         rows.append({"form": label, "shade": t[(label, "shade")], "shade_new": t[(label, "shade_new")],
-                     "kernel": t[(label, "kernel")], "C": tc,
-                     "kernel_vs_C": tc / t[(label, "kernel")], "shade_vs_C": tc / t[(label, "shade")],
-                     "shade_over_kernel": t[(label, "shade")] / t[(label, "kernel")]})
+                     "kernel": t[(label, "kernel")], "C": t[(label, "C")],
+                     "kernel_vs_C": ratio("C", "kernel"), "shade_vs_C": ratio("C", "shade"),
+                     "shade_over_kernel": ratio("shade", "kernel")})
         # same form on both sides: the kernel's float32 result against the C code's
         k = shade_points(models[label], g.P, g.N, eye=g.eye, lights=g.lights,
                          ambient_term=g.mat["Ia"] * g.mat["ka"], dtype=np.float32)
@@ -1002,7 +1008,8 @@ def report(env, res, quick) -> str:
             "the kernel is `shadelab.kernels.shade_points` with prepared arrays and output; C is "
             "the reference's own tiled kernel (`benchmarks/c/shade_blinn_kernel.h`) with its power replaced by "
             "the same form, emitted by `shadelab.analysis.search.emit(fn, \"c\")` and compiled as float: "
-            f"`{fm['c_build']['command']}`.")
+            f"`{fm['c_build']['command']}`. The cases run in rotation; a time is the best of its calls, a "
+            "ratio the median of the rotations' own ratios (cases milliseconds apart).")
         add("")
         add("| form | shade() | shade(), new result | kernel | C | kernel vs C | shade() vs C | shade() / kernel |")
         add("|---|---|---|---|---|---|---|---|")
