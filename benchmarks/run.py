@@ -89,6 +89,16 @@ def best_of(cases: dict, repeats: int, budget_s: float = 20.0, rounds: list | No
     return best
 
 
+def rotation_times(rounds: list, keys) -> dict:
+    """Each case's time as its median share of a rotation (every case measured once, milliseconds apart)
+    times the median rotation's length: the cases' proportions, robust to the machine's speed changing
+    between rotations, where the best times of two cases can fall in different phases of it."""
+    full = [r for r in rounds if all(k in r for k in keys)]
+    totals = [sum(r[k] for k in keys) for r in full]
+    return {k: float(np.median([r[k] / tot for r, tot in zip(full, totals, strict=True)]) * np.median(totals))
+            for k in keys}
+
+
 def rotation_ratio(rounds: list, a, b) -> float:
     """The median over rotations of ``t(a) / t(b)`` measured in the same rotation (milliseconds apart):
     on a shared machine the best times of two cases can fall in different phases of its speed."""
@@ -637,13 +647,18 @@ def bench_powers(width, height, repeats):
 def bench_scaling(sizes, lights, light_size, repeats):
     # all sizes (and below, all light counts) interleaved in one rotation: a change of machine load
     # hits every size alike (the G-buffers of all sizes together are ≈ 0.5 GB)
+    # a case's time: its median share of a rotation times the median rotation (rotation_times)
     gsizes = {(w, h): GBuffer(w, h, 4) for w, h in sizes}
-    tsizes = best_of({wh: g.kernel(blinn_model(g.mat, 100.0)) for wh, g in gsizes.items()}, repeats)
+    rounds = []
+    best_of({wh: g.kernel(blinn_model(g.mat, 100.0)) for wh, g in gsizes.items()}, repeats, rounds=rounds)
+    tsizes = rotation_times(rounds, list(gsizes))
     pix = [{"size": (w, h), "px": w * h, "seconds": tsizes[(w, h)], "ns_px": tsizes[(w, h)] / (w * h) * 1e9}
            for w, h in sizes]
     del gsizes
     gbufs = {m_l: GBuffer(*light_size, m_l) for m_l in lights}
-    times = best_of({m_l: g.kernel(blinn_model(g.mat, 100.0)) for m_l, g in gbufs.items()}, repeats)
+    rounds = []
+    best_of({m_l: g.kernel(blinn_model(g.mat, 100.0)) for m_l, g in gbufs.items()}, repeats, rounds=rounds)
+    times = rotation_times(rounds, list(gbufs))
     npx = light_size[0] * light_size[1]
     lig = [{"lights": m_l, "slots": light_slots(m_l), "seconds": times[m_l],
             "ns_px_light": times[m_l] / (npx * m_l) * 1e9} for m_l in lights]
@@ -651,7 +666,7 @@ def bench_scaling(sizes, lights, light_size, repeats):
     # one light has a kernel of its own (its row stands apart)
     paired = [r for r in lig if r["lights"] >= 2]
     fit = affine_fit([r["slots"] for r in paired], [r["seconds"] for r in paired]) if len(paired) >= 2 else None
-    return {"pixels": pix, "lights": lig, "light_size": light_size, "lights_fit": fit}
+    return {"pixels": pix, "lights": lig, "light_size": light_size, "lights_fit": fit, "rotations": repeats}
 
 
 def light_slots(lights: int) -> int:
@@ -1090,6 +1105,10 @@ def report(env, res, quick) -> str:
     if sc:
         add("")
         add("## 4. Scaling (blinn, n = 100, pow, float32)")
+        add("")
+        add(f"Sizes, and then light counts, run in rotation ({sc.get('rotations', '?')} rotations): a time is the "
+            "case's median share of a rotation times the median rotation (the cases' proportions, whatever the "
+            "machine's speed did between rotations).")
         add("")
         add("| pixels | time | ns / pixel |")
         add("|---|---|---|")
