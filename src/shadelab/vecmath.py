@@ -37,6 +37,12 @@ measured (≤ 10 ulp, 6e-7, for x within 0.7 of overflow), 0 below −80 (exp) a
 overflow, NaN kept (tests/test_kernels.py). A call of libmvec's 16-lane ``expf`` saves and restores the
 loop's vector registers around it: it took 42 % of the float32 Beckmann evaluation's time (perf,
 2026-12-21, AMD EPYC Zen 5), where Dr.Jit inlines its own polynomial.
+
+:func:`maximum` and :func:`minimum` are ``np.maximum`` and ``np.minimum``; compiled on two floats of one
+type they are LLVM's ``llvm.maximum``/``llvm.minimum`` (with ``nsz``: NumPy's values, NaN propagating from
+either operand, the sign of a zero tie free), which x86 lowers to one ``vmaxps``/``vminps`` when the other
+operand is a constant, as in a guard's floor. Numba's own ``np.maximum`` tests for NaN, compares and blends
+(four AVX-512 instructions a floor). Other argument types compile as ``np.maximum`` does.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ returns the *same* function (same bytecode, same names) with only its constants 
   NaN test and a comparison, a compare-and-blend sequence of four instructions once vectorised (AVX-512:
   ``vcmpunordps``, ``vcmpleps``, ``korw``, ``vblendmps``); LLVM's ``llvm.maximum`` has the same
   values — NaN propagates — and is one ``vmaxps`` with a constant (measured 2026-12-21, AMD EPYC Zen 5:
-  the float32 Beckmann evaluation 28 % faster, cache-resident);
+  the float32 Beckmann evaluation of 32,768 cache-resident pairs 0.072 → 0.053 ms);
 - references to other plain Python functions of shadelab (``dot3``, ``d_ggx``, a Smith ``lam``
   captured in a closure) and to ``@formula`` functions defined anywhere (a power registered from a
   notebook) are replaced by *their* float32 variants, recursively and memoised, and each variant is
