@@ -198,6 +198,41 @@ def test_evaluation_on_numba_threads_equals_the_pool_bit_for_bit(monkeypatch):
         assert spans and np.array_equal(on_threads, pool) and np.array_equal(on_threads, one)
 
 
+@pytest.mark.parametrize("dt", [np.float32, np.float64])
+def test_evaluation_bits_do_not_depend_on_alignment_range_or_streaming_stores(monkeypatch, dt):
+    """Every pair goes through the kernels' one block loop (:mod:`shadelab.kernels._stream`): a result
+    written at any alignment, a slice of the pairs, and a result written with streaming stores
+    (forced by ``STREAM_MIN_BYTES = 0``) have the bits of the whole plain evaluation — for rows and
+    component arrays, one and three channels, one normal and a normal a pair; nothing outside the
+    result is written."""
+    import shadelab.kernels as kernels
+
+    grey = get_model("ggx", kd=0.2, ks=0.9, alpha=0.35)
+    n = 3 * 37 + 5
+    L, V = _pairs(n, 21)
+    Ns = np.random.default_rng(5).normal(size=(n, 3)) * (0.1, 0.1, 1.0) + (0.0, 0.0, 2.0)
+    for soa in (False, True):
+        lay = np.asfortranarray if soa else np.ascontiguousarray
+        for N in (np.array([0.1, 0.2, 1.0]), Ns):
+            Nk, Lk, Vk = lay(N.astype(dt)) if N.ndim == 2 else N.astype(dt), lay(L.astype(dt)), lay(V.astype(dt))
+            for channels in (1, 3):
+                monkeypatch.setattr(kernels, "STREAM_MIN_BYTES", 1 << 62)
+                ref = eval_fcos(grey, Nk, Lk, Vk, dtype=dt, channels=channels)
+                for a, b in ((0, n), (1, n - 2), (7, 40), (3, 4)):
+                    part = eval_fcos(grey, lay(Nk[a:b]) if N.ndim == 2 else Nk, lay(Lk[a:b]), lay(Vk[a:b]),
+                                     dtype=dt, channels=channels)
+                    assert np.array_equal(part, ref[a:b]), (soa, N.ndim, channels, a, b)
+                monkeypatch.setattr(kernels, "STREAM_MIN_BYTES", 0)
+                per = channels
+                for off in range(0, 64 // np.dtype(dt).itemsize, 3):
+                    raw = np.full(n * per + 80, -7.0, dtype=dt)
+                    flat = raw[off:off + n * per]
+                    out = flat if channels == 1 else (flat.reshape(3, n).T if soa else flat.reshape(n, 3))
+                    got = eval_fcos(grey, Nk, Lk, Vk, dtype=dt, channels=channels, out=out)
+                    assert got is out and np.array_equal(out, ref), (soa, N.ndim, channels, off)
+                    assert np.all(raw[:off] == -7.0) and np.all(raw[off + n * per:] == -7.0)
+
+
 def test_a_child_forked_after_numba_threads_evaluates_on_the_pool():
     """GNU OpenMP does not survive a fork: a child forked from a process whose Numba threads had run
     takes the pool (and a pool of its own), with the same result, instead of being ended."""

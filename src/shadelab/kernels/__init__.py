@@ -71,6 +71,7 @@ from shadelab.kernels._codegen import (
     TILE,
     TILE_F32,
     _module_name,
+    cache_bytes,
     cache_dir,
     eval_name,
     frame_module,
@@ -98,6 +99,12 @@ def _dtype(dtype) -> type:
 
 #: Direction pairs per work item of the evaluation kernels.
 CHUNK = 8192
+
+#: evaluations that touch at least this many bytes (directions and result: half the last-level cache)
+#: store their result's whole cache lines with streaming stores (:mod:`shadelab.kernels._stream`): the
+#: result of such a call leaves the cache before it is read anyway, and a streaming store does not read
+#: the line first. Smaller ones keep their result in the cache for the code that reads it next.
+STREAM_MIN_BYTES = cache_bytes(3, 32 << 20) // 2
 
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
@@ -493,16 +500,17 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
     mod = kernel_module(model.family, model.options, grey)  # kernels_for, the grey mask computed once
     params = _param_matrix(model, dt)
     n_chunks = (n + CHUNK - 1) // CHUNK
+    stream = Nk.nbytes + Lk.nbytes + Vk.nbytes + flat.nbytes >= STREAM_MIN_BYTES
     k = threads()
     if k > 1 and n_chunks >= PAR_MIN_CHUNKS and _prange_ok():
         # Numba's threading layer (prange): its threads wait for work without Python's lock
         _on_threads(getattr(mod, name + "_par"), Nk, Lk, Vk, params, flat, n, CHUNK,
-                    min(n_chunks, k * PARTS_PER_THREAD))
+                    min(n_chunks, k * PARTS_PER_THREAD), stream)
         return out
     kern = getattr(mod, name)
 
     def chunk(a, b):
-        kern(Nk, Lk, Vk, params, flat, a * CHUNK, min(n, b * CHUNK))
+        kern(Nk, Lk, Vk, params, flat, a * CHUNK, min(n, b * CHUNK), stream)
 
     _run(chunk, n_chunks)
     return out

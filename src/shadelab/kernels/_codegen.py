@@ -78,7 +78,7 @@ import warnings
 from pathlib import Path
 
 import shadelab
-from shadelab.kernels import _sweep
+from shadelab.kernels import _stream, _sweep
 from shadelab.kernels._tiles import light_tile_source
 
 #: the tile buffers, one block of TILE each: point, unit normal, unit view direction, RGB sums, and for
@@ -88,22 +88,27 @@ BUFFERS = ("px", "py", "pz", "nx", "ny", "nz", "vx", "vy", "vz", "r", "g", "b",
            "ax", "ay", "az", "aw", "bx", "by", "bz", "bw")
 
 
-def _l1d_bytes() -> int:
-    """This CPU's L1 data cache in bytes (Linux: ``/sys/devices/system/cpu/cpu0/cache``), 32 KiB where the
-    system does not say."""
+def cache_bytes(level: int, default: int) -> int:
+    """This CPU's data cache of ``level`` in bytes (Linux: ``/sys/devices/system/cpu/cpu0/cache``),
+    ``default`` where the system does not say."""
     for index in sorted(Path("/sys/devices/system/cpu/cpu0/cache").glob("index*")):
         try:
-            level = (index / "level").read_text().strip()
+            lv = (index / "level").read_text().strip()
             kind = (index / "type").read_text().strip()
             size = (index / "size").read_text().strip().upper()
         except OSError:
             continue
-        if level == "1" and kind in ("Data", "Unified"):
+        if lv == str(level) and kind in ("Data", "Unified"):
             scale = {"K": 1024, "M": 1024 * 1024}.get(size[-1:], 1)
             digits = size.rstrip("KM")
             if digits.isdigit():
                 return int(digits) * scale
-    return 32 * 1024
+    return default
+
+
+def _l1d_bytes() -> int:
+    """This CPU's L1 data cache in bytes, 32 KiB where the system does not say."""
+    return cache_bytes(1, 32 * 1024)
 
 
 #: bytes of a tile's 20 buffers (:func:`tile_points`)
@@ -422,18 +427,34 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
         # the float32 passes' tile size and buffer offsets are their own (TILE_f32, O_PX_f32 …)
         return re.sub(r"\b(TILE|O_[A-Z]+)\b", rf"\1{sfx}", text) if sfx else text
 
-    def load(arr, names, normalise, o1="U1", o2="U2"):
+    def load(arr, names, normalise, o1, o2):
         comps = f"{ft}({arr}[k]), {ft}({arr}[k + {o1}]), {ft}({arr}[k + {o2}])"
         if normalise:
             return [f"{names} = normalize3{sfx}({comps})"]
         return [f"{names} = {comps}"]
 
     def eval_kernel(n_uniform: bool, unit: bool, divide: bool, soa: bool, mono: bool) -> str:
-        """One evaluation kernel: one loop over the pairs, no branch in it (see :func:`eval_name`)."""
-        o1, o2 = ("S1", "S2") if soa else ("U1", "U2")
-        lines = ["k = np.uint64(t)" if soa else "k = U3 * np.uint64(t)"]
-        lines += ["nx = ux", "ny = uy", "nz = uz"] if n_uniform else load("N", "nx, ny, nz", not unit, o1, o2)
-        lines += load("L", "lx, ly, lz", not unit, o1, o2) + load("V", "vx, vy, vz", not unit, o1, o2)
+        """One evaluation kernel (see :func:`eval_name`) in blocks of one cache line of results
+        (:mod:`shadelab.kernels._stream`): each block one branch-free loop of the formula into a local
+        buffer, stored from it as whole lines. The range's pairs before its first line-aligned result and
+        after its last whole block are computed by the same loop on a local copy of them (the missing
+        pairs of the block repeat an edge pair), so every pair goes through the same vector code: the
+        bits do not depend on where the ranges of a split fall."""
+        W = f"BLOCK{sfx}"
+        arrays = ("L", "V") if n_uniform else ("N", "L", "V")
+        # the whole blocks read the arrays at pair a0, an end their copy (SoA: components W apart)
+        whole = [f"{a}q = {a}p" for a in arrays] + ["base = np.uint64(a0)" if soa else "base = U3 * np.uint64(a0)"]
+        end = [f"{a}q = {a}s" for a in arrays] + ["base = U0"]
+        if soa:
+            whole += ["s1 = S1", "s2 = S2"]
+            end += [f"s1 = np.uint64({W})", f"s2 = np.uint64(2 * {W})"]
+            copy = [f"{a}s[j + c * {W}] = {a}p[q + np.uint64(c) * S1]" for a in arrays]
+        else:
+            copy = [f"{a}s[3 * j + c] = {a}p[U3 * q + np.uint64(c)]" for a in arrays]
+        o1, o2 = ("s1", "s2") if soa else ("U1", "U2")
+        lines = ["k = base + np.uint64(j)" if soa else "k = base + U3 * np.uint64(j)"]
+        lines += ["nx = ux", "ny = uy", "nz = uz"] if n_uniform else load("Nq", "nx, ny, nz", not unit, o1, o2)
+        lines += load("Lq", "lx, ly, lz", not unit, o1, o2) + load("Vq", "vx, vy, vz", not unit, o1, o2)
         lines += channels("f", "lx, ly, lz")
         if divide:
             lines += [
@@ -441,34 +462,79 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
                 f"nl = dot3{sfx}(nx, ny, nz, lx, ly, lz)",
                 f"den = maximum(nl, TINY{sfx})",
                 *(f"f{c} = select(nl > TINY{sfx}, f{c} / den, ZERO{sfx})" for c in range(1 if mono else 3))]
-        # the store's index of the loads' unsigned type (a signed one here kept the loop from vectorising)
-        one = "out[k] = f0" if soa else "out[np.uint64(t)] = f0"
-        lines += [one] if mono else ["out[k] = f0", f"out[k + {o1}] = f1", f"out[k + {o2}] = f2"]
+        # the result: per the elements a pair, streams (offset, buffer) and the buffer's elements
+        if mono:
+            per, streams, size = 1, [("", "R")], W
+            lines += ["R[j] = f0"]
+        elif soa:
+            per, streams, size = 1, [("", "R0"), (" + n3", "R1"), (" + n3 + n3", "R2")], W
+            lines += ["R0[j] = f0", "R1[j] = f1", "R2[j] = f2"]
+        else:
+            per, streams, size = 3, [("", "R")], f"STAGE{sfx}"
+            lines += ["R[3 * j] = f0", "R[3 * j + 1] = f1", "R[3 * j + 2] = f2"]
+        at = "b" if per == 1 else "3 * b"
+        buffers = [f"{a}s = local_buffer({a}, STAGE{sfx})" for a in arrays]
+        buffers += [f"{r} = local_buffer(out, {size})" for _, r in streams]
+        nts = [f"nt{c} = stream and line_aligned(Op, {'g' if per == 1 else '3 * g'}{off})"
+               for c, (off, _) in enumerate(streams)]
+        whole_puts = [f"put_lines(Op, {at}{off}, {r}, {size}, nt{c})" for c, (off, r) in enumerate(streams)]
+        end_puts = [f"Op[{at}{off} + j] = {r}[j]" for off, r in streams]
         what = "f = fcos / N·L" if divide else "fcos"
         layout = ("components one after another (x of every pair, then y, then z)" if soa
                   else "(pairs, 3) rows")
         result = "; the result one channel a pair (a grey model: its three are the same)" if mono else ""
+        name = eval_name(n_uniform, unit, divide, soa, mono) + sfx
         return f"""
 @njit(**_JIT{sfx})
-def {eval_name(n_uniform, unit, divide, soa, mono)}{sfx}(N, L, V, params, out, k0, k1):
+def {name}(N, L, V, params, out, k0, k1, stream):
     \"\"\"{what} on direction pairs k0..k1-1 ({ft}); arrays flat, {layout}; N {"one vector (3,)" if n_uniform
-    else "one per pair"}{", every direction unit length already" if unit else ""}{result}.\"\"\"
+    else "one per pair"}{", every direction unit length already" if unit else ""}{result}; ``stream``: the
+    result's whole lines as streaming stores.\"\"\"
 {load_params}
-    S1 = np.uint64(L.shape[0] // 3)
+    n3 = L.shape[0] // 3
+    S1 = np.uint64(n3)
     S2 = S1 + S1
     ux, uy, uz = normalize3{sfx}({ft}(N[0]), {ft}(N[1]), {ft}(N[2]))
-    for t in range(k0, k1):
-{indent(lines, 8)}
+    {", ".join(a + "p" for a in arrays)}, Op = {", ".join(f"address({a})" for a in arrays)}, address(out)
+{indent(buffers, 4)}
+    g = first_line(Op, k0, min(k0 + {W}, k1), {per})
+    whole_end = g + (k1 - g) // {W} * {W}
+{indent(nts, 4)}
+    # the pairs before the first aligned block, the whole blocks, the pairs after them
+    for part in range(3):
+        if part == 1:
+            a0 = g
+            blocks = (whole_end - g) // {W}
+{indent(whole, 12)}
+        else:
+            a0, a1 = (k0, g) if part == 0 else (whole_end, k1)
+            blocks = 1 if a1 > a0 else 0
+            for j in range({W} if a1 > a0 else 0):
+                q = np.uint64(min(a0 + j, a1 - 1))
+                for c in range(3):
+{indent(copy, 20)}
+{indent(end, 12)}
+        for m in range(blocks):
+            for j in range({W}):
+{indent(lines, 16)}
+            if part == 1:
+                b = a0 + m * {W}
+{indent(whole_puts, 16)}
+                base += np.uint64({W if soa else f"3 * {W}"})
+            else:
+                b = a0
+                for j in range({"a1 - a0" if per == 1 else "3 * (a1 - a0)"}):
+{indent(end_puts, 20)}
+    if stream:
+        store_fence()
 
 
 @njit(parallel=True, **_JIT{sfx})
-def {eval_name(n_uniform, unit, divide, soa, mono)}{sfx}_par(N, L, V, params, out, n, chunk, parts):
-    \"\"\"The kernel above on pairs 0..n-1 in ``parts`` contiguous ranges of whole chunks on Numba's threads
-    (ranges that start where the pool's would: the same vector loops, the same bits).\"\"\"
+def {name}_par(N, L, V, params, out, n, chunk, parts, stream):
+    \"\"\"The kernel above on pairs 0..n-1 in ``parts`` contiguous ranges of whole chunks on Numba's threads.\"\"\"
     chunks = (n + chunk - 1) // chunk
     for c in prange(parts):
-        {eval_name(n_uniform, unit, divide, soa, mono)}{sfx}(N, L, V, params, out, chunks * c // parts * chunk,
-            min(n, chunks * (c + 1) // parts * chunk))
+        {name}(N, L, V, params, out, chunks * c // parts * chunk, min(n, chunks * (c + 1) // parts * chunk), stream)
 """
 
     evals = "".join(eval_kernel(*v) for v in EVAL_VARIANTS)
@@ -618,6 +684,7 @@ from numba import njit, prange
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
+from shadelab.kernels._stream import address, first_line, line_aligned, local_buffer, put_lines, store_fence
 from shadelab.mathops import TINY, maximum, select
 from shadelab.models.registry import get_family
 
@@ -651,9 +718,15 @@ TILE_f32 = {TILE_F32}
 {_offsets(TILE)}
 {_offsets(TILE_F32, "_f32")}
 # unsigned flat indices: Numba adds no negative-index wraparound, so LLVM sees affine addresses
+U0 = np.uint64(0)
 U1 = np.uint64(1)
 U2 = np.uint64(2)
 U3 = np.uint64(3)
+# the evaluation kernels' blocks: a cache line of results (pairs), and a block's three components
+BLOCK = {_stream.block("float64")}
+BLOCK_f32 = {_stream.block("float32")}
+STAGE = {3 * _stream.block("float64")}
+STAGE_f32 = {3 * _stream.block("float32")}
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm})
 _JIT_f32 = dict(cache=True, nogil=True, error_model="numpy", fastmath={fm32})
 """
