@@ -240,7 +240,7 @@ class _Samples:
         n = Lk.shape[0] // 3
         params = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(v, float), (3,)) for v in p], axis=-1))
         out = np.empty((n, 3))
-        kern(Nk, Lk, Vk, params, out.reshape(-1), 0, n)
+        kern(Nk, Lk, Vk, params, out.reshape(-1), 0, n, False)  # plain stores: the fit reads it next
         return out
 
     def reference_values(self, reference) -> np.ndarray:
