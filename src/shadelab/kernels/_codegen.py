@@ -448,9 +448,7 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
         if soa:
             whole += ["s1 = S1", "s2 = S2"]
             end += [f"s1 = np.uint64({W})", f"s2 = np.uint64(2 * {W})"]
-            copy = [f"{a}s[j + c * {W}] = {a}p[q + np.uint64(c) * S1]" for a in arrays]
-        else:
-            copy = [f"{a}s[3 * j + c] = {a}p[U3 * q + np.uint64(c)]" for a in arrays]
+        copy = [f"stage({a}s, {a}p, a0, a1, n3, {W}, {soa})" for a in arrays]
         o1, o2 = ("s1", "s2") if soa else ("U1", "U2")
         lines = ["k = base + np.uint64(j)" if soa else "k = base + U3 * np.uint64(j)"]
         lines += ["nx = ux", "ny = uy", "nz = uz"] if n_uniform else load("Nq", "nx, ny, nz", not unit, o1, o2)
@@ -478,7 +476,8 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
         nts = [f"nt{c} = stream and line_aligned(Op, {'g' if per == 1 else '3 * g'}{off})"
                for c, (off, _) in enumerate(streams)]
         whole_puts = [f"put_lines(Op, {at}{off}, {r}, {size}, nt{c})" for c, (off, r) in enumerate(streams)]
-        end_puts = [f"Op[{at}{off} + j] = {r}[j]" for off, r in streams]
+        count = "a1 - a0" if per == 1 else "3 * (a1 - a0)"
+        end_puts = [f"put_elements(Op, {at}{off}, {r}, {count})" for off, r in streams]
         what = "f = fcos / N·L" if divide else "fcos"
         layout = ("components one after another (x of every pair, then y, then z)" if soa
                   else "(pairs, 3) rows")
@@ -509,10 +508,8 @@ def {name}(N, L, V, params, out, k0, k1, stream):
         else:
             a0, a1 = (k0, g) if part == 0 else (whole_end, k1)
             blocks = 1 if a1 > a0 else 0
-            for j in range({W} if a1 > a0 else 0):
-                q = np.uint64(min(a0 + j, a1 - 1))
-                for c in range(3):
-{indent(copy, 20)}
+            if a1 > a0:
+{indent(copy, 16)}
 {indent(end, 12)}
         for m in range(blocks):
             for j in range({W}):
@@ -523,8 +520,7 @@ def {name}(N, L, V, params, out, k0, k1, stream):
                 base += np.uint64({W if soa else f"3 * {W}"})
             else:
                 b = a0
-                for j in range({"a1 - a0" if per == 1 else "3 * (a1 - a0)"}):
-{indent(end_puts, 20)}
+{indent(end_puts, 16)}
     if stream:
         store_fence()
 
@@ -684,7 +680,8 @@ from numba import njit, prange
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
-from shadelab.kernels._stream import address, first_line, line_aligned, local_buffer, put_lines, store_fence
+from shadelab.kernels._stream import (address, first_line, line_aligned, local_buffer, put_elements, put_lines,
+                                      stage, store_fence)
 from shadelab.mathops import TINY, maximum, select
 from shadelab.models.registry import get_family
 

@@ -152,7 +152,10 @@ def put_lines(dst, start, src, count, stream):
         store_lines(dst, start, src, count)
 
 
-@njit(inline="always")
+# The ends of a range: compiled once a process (and cached) for all kernels, not inlined into each (a
+# kernel's compile time is mostly Numba typing its code).
+
+@njit(nogil=True, cache=True)
 def first_line(ptr, lo, hi, per_pair):
     """The first pair index in [lo, hi) whose result (``per_pair`` elements a pair at ``ptr``) starts a
     cache line; ``lo`` if none does."""
@@ -160,3 +163,24 @@ def first_line(ptr, lo, hi, per_pair):
         if line_aligned(ptr, t * per_pair):
             return t
     return lo
+
+
+@njit(nogil=True, cache=True)
+def stage(dst, src, a0, a1, stride, width, soa):
+    """Copy pairs a0..a1-1 (at most ``width``) of the three-component array at ``src`` into the
+    ``width`` pairs of the buffer ``dst`` (the rest repeat pair a1 − 1): component arrays ``stride``
+    apart in ``src`` and ``width`` apart in ``dst`` (``soa``), else rows of three."""
+    for j in range(width):
+        q = min(a0 + j, a1 - 1)
+        for c in range(3):
+            if soa:
+                dst[j + c * width] = src[q + c * stride]
+            else:
+                dst[3 * j + c] = src[3 * q + c]
+
+
+@njit(nogil=True, cache=True)
+def put_elements(dst, start, src, count):
+    """``dst[start : start + count] = src[:count]``, element by element."""
+    for j in range(count):
+        dst[start + j] = src[j]
