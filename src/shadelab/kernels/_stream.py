@@ -11,9 +11,9 @@ where the block covers whole lines, element by element at the ends of a range.
 
 The intrinsics work on raw pointers (``types.CPointer``: no reference counts in the loop; a pointer
 indexes like a 1-D array in compiled code). Measured 2026-12-21 (AMD EPYC Zen 5, 2 threads, GGX
-``channels=1`` on 10⁶ unit float32 pairs, in alternation, a memory-contended phase of the shared
-machine): the loop of whole blocks with plain stores 1.15–1.27× the single loop, with streaming stores
-1.45×; Mitsuba 3's kernel 1.46× in the same run.
+``channels=1`` on 10⁶ unit float32 pairs, in alternation with the single loop that came before): 1.10× and
+1.11× it in two runs, plain whole-line stores 0.79–1.05×; against Mitsuba 3's kernel 1.04–1.47× in five
+benchmark runs (docs/benchmarks.md).
 """
 from __future__ import annotations
 
