@@ -207,10 +207,12 @@ def plot_equivalences(rows, path=None):
         r.set_xlabel("exponent n")
         r.grid(True, alpha=0.3)
         r.legend(fontsize="small")
-    fig.tight_layout()
+    # fixed margins (the report crops a figure to its content): tight_layout measured every log axis's
+    # ticks for ≈ 0.45 s of the quick report's second process (2026-12-21)
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.95, wspace=0.3, hspace=0.15)
     if path is not None:
         from shadelab.render.image_io import atomic_path
 
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110, format=str(path).rsplit(".", 1)[-1].lower())
+            fig.savefig(tmp, dpi=110, format=str(path).rsplit(".", 1)[-1].lower(), bbox_inches="tight")
     return fig
