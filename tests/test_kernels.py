@@ -233,6 +233,18 @@ def test_evaluation_bits_do_not_depend_on_alignment_range_or_streaming_stores(mo
                     assert np.all(raw[:off] == -7.0) and np.all(raw[off + n * per:] == -7.0)
 
 
+def test_no_pairs_give_an_empty_result():
+    """Zero direction pairs: an empty result of the reference's shape (it raised an IndexError)."""
+    m = get_model("ggx")
+    z = np.zeros((0, 3))
+    for f in (eval_fcos, eval_f):
+        for dt in (np.float32, np.float64):
+            assert f(m, z, z, z, dtype=dt).shape == m.fcos(z, z, z).shape == (0, 3)
+            assert f(m, np.array([0.0, 0.0, 1.0]), z, z, dtype=dt, channels=1).shape == (0,)
+            out = np.empty((0, 3), dtype=dt)
+            assert f(m, z, z, z, dtype=dt, out=out) is out
+
+
 def test_a_child_forked_after_numba_threads_evaluates_on_the_pool():
     """GNU OpenMP does not survive a fork: a child forked from a process whose Numba threads had run
     takes the pool (and a pool of its own), with the same result, instead of being ended."""

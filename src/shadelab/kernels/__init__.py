@@ -469,6 +469,13 @@ def _eval(model, N, L, V, dtype, divide: bool, assume_unit: bool, out=None, chan
     if mono and not all(grey):
         raise ValueError("channels=1 needs a grey model (every parameter the formula reads the same on the three "
                          f"channels); {model.family.name} has colour parameters")
+    if 0 in shape[:-1]:  # no pairs: an empty result (the kernels' layout tests index a first pair)
+        empty = shape[:-1] if mono else shape
+        if out is None:
+            return np.empty(empty, dtype=dt)
+        if out.shape != empty or out.dtype != dt:
+            raise ValueError(f"out must be an empty {empty} array of {np.dtype(dt)}")
+        return out
     # one normal for every pair (local frame, or a broadcast view): passed as (3,), not materialised
     n_uniform = N.ndim >= 1 and all(st == 0 or d == 1 for st, d in zip(N.strides[:-1], N.shape[:-1], strict=True))
     # column-major directions (component arrays) are read as they lie, and the result is column-major
