@@ -241,6 +241,10 @@ def faceted_lines(groups: dict, xlabel: str, ylabel: str, title: str, logx=False
         ax.set_xlabel(xlabel)
     for ax in axes[:, 0]:
         ax.set_ylabel(ylabel)
+    height = 3.2 * rows
+    # fixed margins (the report crops a figure to its content; the suptitle takes 0.55 in): tight_layout
+    # measured every axis's ticks, 0.33 s of the quick report for the cost-vs-n figure (2026-12-21)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.5 / height, top=1 - 0.55 / height, wspace=0.08,
+                        hspace=0.22)
     fig.suptitle(title)
-    fig.tight_layout()
     return fig
