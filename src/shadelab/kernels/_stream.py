@@ -152,8 +152,8 @@ def put_lines(dst, start, src, count, stream):
         store_lines(dst, start, src, count)
 
 
-# The ends of a range: compiled once a process (and cached) for all kernels, not inlined into each (a
-# kernel's compile time is mostly Numba typing its code).
+# The ends of a range: compiled once a process (and cached on disk) for every kernel, not inlined into
+# each: less code in each kernel's compilation, and no vector code is needed there.
 
 @njit(nogil=True, cache=True)
 def first_line(ptr, lo, hi, per_pair):
