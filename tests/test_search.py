@@ -226,6 +226,34 @@ def test_search_model_recovers_its_own_model():
     assert by["blinn_normalized[power=schlick1994]"].max_err > by["blinn_normalized[power=pow]"].max_err
 
 
+def test_front_labels_overlap_no_label_and_no_labelled_marker():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.transforms import Bbox
+
+    from shadelab.analysis.labels import LEADER, place_labels
+
+    fig, ax = plt.subplots(figsize=(4, 3), dpi=100)
+    # two forms at one point, a cluster, one at the right edge (its first places leave the frame)
+    pts = [(12, 0.03), (12, 0.03), (7, 0.035), (7, 0.014), (8, 0.017), (6, 0.028), (25, 0.38)]
+    ax.scatter(*zip(*pts, strict=True))
+    ax.set(xlim=(3, 26), ylim=(1e-4, 1), yscale="log")
+    texts = [ax.annotate(f"label_{i}", p, xytext=(4, 3), textcoords="offset points", fontsize=6.5,
+                         arrowprops=LEADER) for i, p in enumerate(pts)]
+    place_labels(fig, ax, texts)
+    r = fig.canvas.get_renderer()
+    boxes = [matplotlib.text.Text.get_window_extent(t, r) for t in texts]
+    frame = ax.get_window_extent(r)
+    for i, b in enumerate(boxes):
+        assert frame.x0 <= b.x0 and b.x1 <= frame.x1, f"label {i} leaves the axes"
+        assert not any(b.overlaps(o) for o in boxes[i + 1:]), f"label {i} overlaps another"
+        for x, y in (ax.transData.transform(p) for p in pts):
+            assert not b.overlaps(Bbox.from_extents(x - 2, y - 2, x + 2, y + 2)), f"label {i} hides a marker"
+    plt.close(fig)
+
+
 # --- the command -------------------------------------------------------------------------------------
 
 

@@ -23,6 +23,10 @@ _PALETTE = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors + plt.get
 plt.rcParams.update({
     "figure.dpi": 110, "savefig.dpi": 110, "font.size": 9, "axes.titlesize": 10, "axes.grid": True,
     "grid.alpha": 0.3, "legend.fontsize": 8, "figure.autolayout": False,
+    # titles at the top of their axes: no figure here has tick labels above its axes, and the automatic
+    # placement measured every titled axes' y-axis ticks at each draw (0.9 s of the cost-vs-n figure's
+    # 1.5 s with its log axes, 2026-12-21)
+    "axes.titley": 1.0,
 })
 
 
