@@ -253,6 +253,58 @@ def test_damaged_frame_and_light_pass_machine_code_recompiles(tmp_path):
     assert "shadelab_frame_" in proc.stderr and "pass1" in proc.stderr
 
 
+def test_a_modules_code_file_is_used_and_a_damaged_or_foreign_one_compiled_again(tmp_path, monkeypatch):
+    """The code object of a generated module is kept in ``__pycache__/<module>.code``; a truncated, garbled
+    or foreign file (another module's, another source's) is not used: the text is compiled again and the
+    file written again."""
+    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))
+    source = "X = 6 * 7\n"
+    path = tmp_path / "shadelab_kernel_probe_0.py"
+    code = tmp_path / "__pycache__" / "shadelab_kernel_probe_0.code"
+    compiled = []
+    real_compile = compile
+    monkeypatch.setattr("builtins.compile", lambda *a, **k: compiled.append(a[1]) or real_compile(*a, **k))
+
+    def load(text=source):
+        mod = {}
+        exec(_codegen._code(path, text), mod)
+        return mod["X"]
+
+    assert load() == 42 and len(compiled) == 1 and code.is_file()
+    assert load() == 42 and len(compiled) == 1  # read back, not compiled
+    good = code.read_bytes()
+    for damaged in (good[: len(good) // 2], good[:-1] + bytes([good[-1] ^ 0xFF]), b"", b"\x00" * 80):
+        code.write_bytes(damaged)
+        assert load() == 42
+        assert code.read_bytes() == good  # compiled and written again
+    assert len(compiled) == 5
+    other = "X = 1\n"
+    assert load(other) == 1 and len(compiled) == 6  # another source: its own code, not the file's
+    (tmp_path / "shadelab_kernel_probe_1.py").write_text(source)
+    moved = tmp_path / "__pycache__" / "shadelab_kernel_probe_1.code"
+    moved.write_bytes(code.read_bytes())  # another module's file (the digest covers the path)
+    assert _codegen._code(tmp_path / "shadelab_kernel_probe_1.py", other) is not None and len(compiled) == 7
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_evaluation_kernels_become_guarded_dispatchers_on_first_use():
+    """A kernel module makes an evaluation kernel's dispatcher when it is first looked up (the serial one
+    with its threaded one, which calls it), with its disk cache guarded against damage like the others."""
+    from numba.core.registry import CPUDispatcher
+
+    m = REGISTRY["lambert"].make(kd=0.25)
+    mod = _codegen.kernel_module(m.family, m.options, (True, True, True))
+    made = [k for k in _codegen._KERNELS if k in mod.__dict__]
+    name = next(k for k in _codegen._KERNELS if k.endswith("_par") and k not in made)
+    par = getattr(mod, name)
+    assert isinstance(par, CPUDispatcher) and isinstance(mod.__dict__[name[:-4]], CPUDispatcher)
+    assert isinstance(par._cache, _codegen._GuardedCache) and isinstance(mod.__dict__[name[:-4]]._cache,
+                                                                         _codegen._GuardedCache)
+    assert getattr(mod, name) is par
+    with pytest.raises(AttributeError, match="no attribute"):
+        mod.eval_nothing  # noqa: B018
+
+
 def test_sweep_removes_modules_unused_for_a_month_with_their_machine_code(tmp_path):
     """A module file unused for 30 days goes with its __pycache__ files; a recent one stays; the folder
     is swept at most once a day (its stamp); a killed write's temporary file goes after a day."""

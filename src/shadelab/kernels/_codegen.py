@@ -67,6 +67,7 @@ import functools
 import hashlib
 import importlib.util
 import inspect
+import marshal
 import os
 import re
 import shutil
@@ -484,7 +485,7 @@ def {PASSES[len(slots)]}{sfx}(buf, cnt{intensities}, params):
         result = "; the result one channel a pair (a grey model: its three are the same)" if mono else ""
         name = eval_name(n_uniform, unit, divide, soa, mono) + sfx
         return f"""
-@njit(**_JIT{sfx})
+@_lazy(_JIT{sfx})
 def {name}(N, L, V, params, out, k0, k1, stream):
     \"\"\"{what} on direction pairs k0..k1-1 ({ft}); arrays flat, {layout}; N {"one vector (3,)" if n_uniform
     else "one per pair"}{", every direction unit length already" if unit else ""}{result}; ``stream``: the
@@ -525,7 +526,7 @@ def {name}(N, L, V, params, out, k0, k1, stream):
         store_fence()
 
 
-@njit(parallel=True, **_JIT{sfx})
+@_lazy(_JIT{sfx}, parallel=True)
 def {name}_par(N, L, V, params, out, n, chunk, parts, stream):
     \"\"\"The kernel above on pairs 0..n-1 in ``parts`` contiguous ranges of whole chunks on Numba's threads.\"\"\"
     chunks = (n + chunk - 1) // chunk
@@ -680,10 +681,14 @@ from numba import njit, prange
 
 from shadelab.geometry import dot3, normalize3
 from shadelab.kernels._f32 import float32_variant
+from shadelab.kernels._lazy import LazyKernels
 from shadelab.kernels._stream import (address, first_line, line_aligned, local_buffer, put_elements, put_lines,
                                       stage, store_fence)
 from shadelab.mathops import TINY, maximum, select
 from shadelab.models.registry import get_family
+
+# the evaluation kernels become Numba dispatchers on first use (shadelab.kernels._lazy)
+_lazy = LazyKernels(globals())
 
 # the registry's own formula object; inline="always" inlines it at Numba-IR level, so the loops
 # around it have no call and can be vectorised (LLVM declines to inline large formulas such as GGX)
@@ -695,7 +700,7 @@ normalize3_f32 = float32_variant(normalize3)
 dot3_f32 = float32_variant(dot3)
 {_common_head()}"""
     return (head + _kernel_source("", "f64", n_params, grey, affine)
-            + _kernel_source("_f32", "f32", n_params, grey, affine))
+            + _kernel_source("_f32", "f32", n_params, grey, affine) + "\n\n__getattr__ = _lazy.seal()\n")
 
 
 def _common_head() -> str:
@@ -849,22 +854,58 @@ def _usable_dir() -> Path:
         return _private_dir(directory, e)
 
 
+def _code(path: Path, source: str) -> types.CodeType:
+    """The code object of the generated ``source`` whose file is ``path``, kept beside Numba's machine
+    code as ``__pycache__/<module>.code``: marshal data under a header of Python's bytecode magic number,
+    the digest of the path and source it was compiled from, and the digest of the data. Compiling a
+    module's text (≈ 5,600 lines) took 70 ms, 1.4 s for the report gallery's 20 models (2026-12-22).
+    A file that is missing, damaged, or of another source or Python is not used: the text is compiled
+    and the file written again (atomically, as the modules are); a folder that cannot be written only
+    costs the compilation."""
+    head = importlib.util.MAGIC_NUMBER + hashlib.sha256(f"{path}\0{source}".encode()).digest()
+    file = path.parent / "__pycache__" / f"{path.stem}.code"
+    try:
+        blob = file.read_bytes()
+        data = blob[len(head) + 32:]
+        if blob[:len(head)] == head and blob[len(head):len(head) + 32] == hashlib.sha256(data).digest():
+            return marshal.loads(data)
+    except (OSError, ValueError, EOFError, TypeError):
+        pass
+    code = compile(source, str(path), "exec")
+    data = marshal.dumps(code)
+    tmp = path.with_name(f".{file.name}.{os.getpid()}.{threading.get_ident()}.tmp")  # swept if left
+    try:
+        file.parent.mkdir(exist_ok=True)
+        tmp.write_bytes(head + hashlib.sha256(data).digest() + data)
+        os.replace(tmp, file)
+    except OSError:
+        pass
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+    return code
+
+
 def _load(name: str, path: Path, source: str, kernels=_KERNELS):
-    """Execute the generated ``source`` as module ``name`` whose file is ``path``. Compiled from the
-    text in memory, so no bytecode file is read (a damaged ``.pyc`` cannot break the import); the
-    code's file name is ``path``, where Numba's cache looks for the machine code."""
+    """Execute the generated ``source`` as module ``name`` whose file is ``path``. Its code object comes
+    from :func:`_code`, never from a ``.pyc`` of Python's import system (a damaged bytecode file cannot
+    break the import); the code's file name is ``path``, where Numba's cache looks for the machine code."""
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod  # Numba's cache locates functions through their module
     try:
-        exec(compile(source, str(path), "exec"), mod.__dict__)
+        exec(_code(path, source), mod.__dict__)
     except BaseException:
         del sys.modules[name]
         raise
-    for kernel in kernels:
-        disp = getattr(mod, kernel)
+    def guard(kernel, disp):
         if disp._cache is not None and not isinstance(disp._cache, _GuardedCache):
             disp._cache = _GuardedCache(disp._cache, f"{name}.{kernel}")
+
+    mod._made_hook = guard  # the kernels made on first use (shadelab.kernels._lazy)
+    for kernel in kernels:
+        if kernel in mod.__dict__:  # made at import
+            guard(kernel, mod.__dict__[kernel])
     return mod
 
 
