@@ -207,3 +207,31 @@ def test_the_size_limit_applies_to_the_image_not_to_its_supersampled_frame(monke
         shadelab.render(scene, width=65, height=36, spp=4, band_rows=8)
     with pytest.raises(shadelab.ShadelabError, match=r"a band of 128×64 pixels exceeds the limit of 2304"):
         shadelab.render(scene, width=64, height=36, spp=4, band_rows=64)
+
+
+@pytest.mark.parametrize("dtype", [None, np.float32])
+def test_a_gbuffer_shades_each_material_on_its_pixels_and_the_background_elsewhere(dtype):
+    """shade_gbuffer against shading each material's pixels here, selected with boolean masks, and the
+    background colour on the others: bit for bit, with shadows (per-pixel visibility) and two materials."""
+    from shadelab.render.gbuffer import raycast, shade_gbuffer
+
+    scene = Scene(
+        camera=PerspectiveCamera(position=(0, 3, 3), look_at=(0, 0, 0), fov=50),
+        objects=[Sphere(np.array([0.0, 0.6, 0.0]), 0.6, "ball"), Plane(np.zeros(3), np.array([0, 1.0, 0]), "floor", 2.0)],
+        materials={"ball": Material.of(shadelab.get_model("blinn", kd=0.3, ks=0.5, n=40.0)),
+                   "floor": Material.of(shadelab.get_model("lambert", kd=0.7))},
+        lights=[shadelab.PointLight((2, 3, 1), 1.0), shadelab.DirectionalLight((-1, 2, 1), 0.5)],
+        width=48, height=32, shadows=True, background=(0.1, 0.2, 0.3),
+    )
+    g = raycast(scene)
+    expected = np.empty(g.shape + (3,))
+    expected[...] = (0.1, 0.2, 0.3)
+    for i, name in enumerate(g.materials):
+        m = g.material_id == i
+        mat = scene.materials[name]
+        expected[m] = shadelab.shade(mat.model, g.points[m], g.normals[m], lights=scene.lights, ambient=scene.ambient,
+                                     ka=mat.ka, visibility=g.visibility[m], view=g.view[m], dtype=dtype)
+    got = shade_gbuffer(g, scene, dtype=dtype)
+    assert got.dtype == np.float64 and got.shape == (32, 48, 3)
+    assert (g.material_id == -1).any() and all((g.material_id == i).any() for i in range(2))
+    np.testing.assert_array_equal(got, expected)

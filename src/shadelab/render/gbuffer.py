@@ -224,7 +224,8 @@ def shade_gbuffer(gbuffer: GBuffer, scene, materials=None, *, backend: str = "au
     """
     materials = scene.materials if materials is None else materials
     g = gbuffer
-    out = np.broadcast_to(np.asarray(scene.background, dtype=float), g.shape + (3,)).copy()
+    out = np.empty(g.shape + (3,))
+    out[...] = np.asarray(scene.background, dtype=float)
     lights = list(scene.lights)
     if g.shading == "vertex":
         colors = vertex_colors_ if vertex_colors_ is not None else vertex_colors(
@@ -234,12 +235,26 @@ def shade_gbuffer(gbuffer: GBuffer, scene, materials=None, *, backend: str = "au
             if m.any():
                 out[m] = obj.interpolate(colors[k], g.tri[m], g.u[m], g.v[m])
         return out
+    # a material's pixels by their flat indices, gathered with take and written back as 24-byte rows: boolean
+    # masks of the (rows, width, 3) arrays took 60-70 % of this function at 384-768 pixels wide (2026-12-22)
+    ids = g.material_id.reshape(-1)
+    rows_out = out.reshape(-1, 3).view(_ROW3).reshape(-1)
     for i, name in enumerate(g.materials):
-        m = g.material_id == i
-        if not m.any():
+        idx = np.flatnonzero(ids == i)
+        if not idx.size:
             continue
         mat = materials[name]
-        vis = None if g.visibility is None else g.visibility[m]
-        out[m] = shade(mat.model, g.points[m], g.normals[m], lights=lights, ambient=scene.ambient, ka=mat.ka,
-                       visibility=vis, view=g.view[m], backend=backend, dtype=dtype)
+        vis = None if g.visibility is None else _gather(g.visibility, idx)
+        rgb = shade(mat.model, _gather(g.points, idx), _gather(g.normals, idx), lights=lights, ambient=scene.ambient,
+                    ka=mat.ka, visibility=vis, view=_gather(g.view, idx), backend=backend, dtype=dtype)
+        rows_out[idx] = np.ascontiguousarray(rgb, dtype=np.float64).view(_ROW3).reshape(-1)
     return out
+
+
+#: an RGB float64 pixel as one element (a scatter of whole pixels)
+_ROW3 = np.dtype((np.void, 24))
+
+
+def _gather(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The pixels ``idx`` (flat indices) of a per-pixel array ``(rows, width, k)``: ``(len(idx), k)``."""
+    return np.take(a.reshape(-1, a.shape[-1]), idx, axis=0)
