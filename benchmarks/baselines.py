@@ -508,7 +508,7 @@ def main(
     repeat: int = 3,
     threads: int | None = None,
 ) -> None:
-    import platform
+    from shadelab.machine import cpu_model
 
     lib = build_c_reference()
     bi = lib.build_info
@@ -518,7 +518,7 @@ def main(
     print(f"flags    : {bi['flags']}")
     print(f"library  : {bi['path']}")
     print(
-        f"cpu      : {platform.processor() or platform.machine()}, os.cpu_count()={os.cpu_count()}, "
+        f"cpu      : {cpu_model()}, os.cpu_count()={os.cpu_count()}, "
         f"OpenMP default threads={bi['default_threads']}, numpy {np.__version__}"
     )
 

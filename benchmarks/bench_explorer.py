@@ -220,15 +220,11 @@ def model_changes(url: str, names: list) -> dict:
 
 
 def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     import numba
+
+    from shadelab.machine import cpu_model
+
+    cpu = cpu_model()
 
     load = f"; load average {os.getloadavg()[0]:.1f} from other processes at the start" if hasattr(
         os, "getloadavg") else ""

@@ -111,13 +111,13 @@ SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512bw",
 
 
 def machine() -> dict:
-    model = platform.processor() or platform.machine()
+    from shadelab.machine import cpu_model
+
+    model = cpu_model()
     flags, march = [], "unknown"
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
         for line in out.splitlines():
-            if line.startswith("Model name:"):
-                model = line.split(":", 1)[1].strip()
             if line.startswith("Flags:"):
                 have = set(line.split(":", 1)[1].split())
                 flags = [f for f in SIMD_FLAGS if f in have]

@@ -217,7 +217,8 @@ def test_a_gbuffer_shades_each_material_on_its_pixels_and_the_background_elsewhe
 
     scene = Scene(
         camera=PerspectiveCamera(position=(0, 3, 3), look_at=(0, 0, 0), fov=50),
-        objects=[Sphere(np.array([0.0, 0.6, 0.0]), 0.6, "ball"), Plane(np.zeros(3), np.array([0, 1.0, 0]), "floor", 2.0)],
+        objects=[Sphere(np.array([0.0, 0.6, 0.0]), 0.6, "ball"),
+                 Plane(np.zeros(3), np.array([0, 1.0, 0]), "floor", 2.0)],
         materials={"ball": Material.of(shadelab.get_model("blinn", kd=0.3, ks=0.5, n=40.0)),
                    "floor": Material.of(shadelab.get_model("lambert", kd=0.7))},
         lights=[shadelab.PointLight((2, 3, 1), 1.0), shadelab.DirectionalLight((-1, 2, 1), 0.5)],

@@ -49,6 +49,19 @@ def _table(html: str, caption_start: str) -> list[list[str]]:
             for tr in re.findall(r"<tr>(.*?)</tr>", body, re.S)]
 
 
+def test_the_report_names_the_cpu_its_timings_come_from(report):
+    from shadelab.machine import cpu_model
+
+    html = report.read_text(encoding="utf-8")
+    cpu = dict(_table(html, "Machine and software"))["CPU"]
+    assert cpu.startswith(cpu_model()) and "logical CPU" in cpu
+    assert f"on {cpu}</p>" in html  # the header, beside the report's time
+    if Path("/proc/cpuinfo").exists():  # the model's name, not the architecture
+        name = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                    if ln.startswith("model name"))
+        assert cpu.startswith(name)
+
+
 def test_realism_rows_are_the_study_fits_rendered(report):
     """The realism table's numbers re-computed here from the shipped study's rows, by a separate path:
     the whole frame (the stage measures a crop around the spheres), the models built from the rows'

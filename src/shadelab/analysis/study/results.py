@@ -20,6 +20,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from shadelab.errors import ShadelabError
+from shadelab.machine import cpu_summary
 
 __all__ = ["Journal", "consolidate", "fits_by_model", "fitted_model", "load_results", "metadata",
            "shipped_results"]
@@ -64,16 +65,6 @@ class Journal:
             os.fsync(fh.fileno())
 
 
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip() + f" ({os.cpu_count()} logical CPUs)"
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def metadata(command: str, spec_json: str, workers: str) -> dict:
     """What the results file records about how it was made."""
     from importlib.metadata import version
@@ -85,7 +76,7 @@ def metadata(command: str, spec_json: str, workers: str) -> dict:
         except Exception:  # noqa: BLE001 — a package missing from the metadata is reported as such
             vers[pkg] = "?"
     return {"command": command, "date": datetime.now(UTC).isoformat(timespec="seconds"),
-            "python": platform.python_version(), "versions": vers, "cpu": _cpu(), "workers": workers,
+            "python": platform.python_version(), "versions": vers, "cpu": cpu_summary(), "workers": workers,
             "spec": json.loads(spec_json)}
 
 

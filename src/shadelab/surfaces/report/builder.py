@@ -8,7 +8,6 @@ leaves a half-written report, and never deletes a file shadelab did not write.
 from __future__ import annotations
 
 import datetime as _dt
-import platform
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -16,6 +15,7 @@ from pathlib import Path
 
 import jinja2
 
+from shadelab.machine import cpu_summary
 from shadelab.surfaces.files import output_folder, write_text
 from shadelab.surfaces.report.document import Context, Section
 from shadelab.surfaces.report.stages import FINDINGS_WORK, STAGES
@@ -122,7 +122,7 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
         html = template.render(
             sections=sections, scene_name=scene.name, width=ctx.width, height=ctx.height,
             n_lights=len(scene.lights), date=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
-            seconds=time.perf_counter() - start, quick=quick, machine=platform.platform(),
+            seconds=time.perf_counter() - start, quick=quick, cpu=cpu_summary(),
         )
         write_text(folder / "index.html", html)
     return Path(out_dir) / "index.html"

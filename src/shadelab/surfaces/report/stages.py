@@ -14,6 +14,7 @@ from shadelab.analysis import image_metrics
 from shadelab.analysis.study.results import fits_by_model, fitted_model
 from shadelab.errors import ShadelabError
 from shadelab.illumination.material import Material
+from shadelab.machine import cpu_summary
 from shadelab.models.registry import REGISTRY, get_model
 from shadelab.models.translation import has_lobe, translate
 from shadelab.render import raycast, render, shade_gbuffer
@@ -581,11 +582,9 @@ def methods(ctx, s):
             versions.append([pkg, metadata.version(pkg)])
         except metadata.PackageNotFoundError:
             versions.append([pkg, "not installed"])
-    import os
-
     table(s, "Machine and software", ["item", "value"], [
         ["date", _dt.date.today().isoformat()], ["platform", platform.platform()],
-        ["processor", platform.processor() or platform.machine()], ["CPU cores", os.cpu_count()],
+        ["CPU", cpu_summary()],
         ["python", platform.python_version()], *versions])
     times = ctx.cache.get("stage_seconds", [])
     if times:
