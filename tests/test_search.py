@@ -207,6 +207,37 @@ def test_throughput_is_measured():
     assert 0.0 < t < 1e4
 
 
+def test_speedups_time_the_loops_compiled_ahead_and_equal_forms_alike():
+    from numba.core import event
+
+    from shadelab.analysis.search import timing
+
+    cands = [S.Candidate("schlick1994", cheap.spec_pow_schlick1994, "published", "", weight=6.0, max_err=0.2),
+             S.Candidate("exact again", SPEC_POWERS["pow"].fn, "exact", "", weight=20.0, max_err=0.0)]
+    models = S.speedup_models(cands)
+    S.compile_speedups(models)
+    compiled = []
+
+    class Count(event.Listener):
+        def on_start(self, ev):
+            compiled.append(ev.data["dispatcher"])
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", Count()):
+        rows = S.speedups(cands, models=models, timing_size=2048, repeats=3)
+    assert not compiled  # only timed
+    assert [r["name"] for r in rows] == ["exact (pow)", "schlick1994", "exact again"]
+    assert rows[1]["weight"] == 6.0 and rows[1]["max_err"] == 0.2
+    for r in rows:
+        assert 0.0 < r["fcos_ns_min"] <= r["fcos_ns"] <= r["fcos_ns_max"] < 1e4
+        assert r["speedup_low"] <= r["speedup"] <= r["speedup_high"]
+    # the exact power under a temporary name is the exact form: the same loop's speed, within the noise
+    assert 0.5 < rows[2]["speedup"] < 2.0
+    assert all(timing._LOOPS.get(m.formula) is not None for m in (models[0], *(m for _, _, m in models[1])))
+
+
 def test_image_evidence_exact_candidate_is_identical(tmp_path):
     exact = S.Candidate("exact", SPEC_POWERS["pow"].fn, "exact", "")
     sch = S.Candidate("schlick1994", cheap.spec_pow_schlick1994, "published", "")

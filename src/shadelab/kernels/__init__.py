@@ -296,6 +296,11 @@ class Compiling:
         self._procs = procs
         self.count = count
 
+    @property
+    def running(self) -> bool:
+        """Whether a worker is still compiling."""
+        return any(p.poll() is None for p in self._procs)
+
     def wait(self) -> int:
         """Wait until every worker has finished; the number of kernels that were to be compiled."""
         for p in self._procs:

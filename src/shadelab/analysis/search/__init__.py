@@ -43,7 +43,7 @@ from shadelab.errors import ShadelabError
 from .candidates import Candidate, SearchResult
 from .emitter import LANGUAGES, emit, emit_all, function_name
 from .engine import DEFAULT_N_RANGE, parse_n_range, search
-from .evidence import evidence_forms, image_evidence, speedups
+from .evidence import compile_speedups, evidence_forms, image_evidence, speedup_models, speedups
 from .families import parametric_families
 from .fitting import FIT_NS, best_closed_form, closed_form, fit_catalogue, fit_closed_form, fit_per_n
 from .front import compare_published, pareto_front
@@ -59,5 +59,6 @@ __all__ = [
     "parametric_families", "enumerate_trees", "tree_core", "tree_source", "tree_text", "search",
     "DEFAULT_N_RANGE", "pareto_front", "compare_published", "throughput", "image_evidence", "plot_front",
     "format_table", "format_comparison", "format_formulas", "parse_n_range", "search_model", "evidence_forms",
-    "speedups", "fcos_throughput", "emit", "emit_all", "function_name", "LANGUAGES", "ShadelabError",
+    "speedups", "speedup_models", "compile_speedups", "fcos_throughput", "emit", "emit_all", "function_name",
+    "LANGUAGES", "ShadelabError",
 ]

@@ -12,7 +12,7 @@ from shadelab.errors import ShadelabError
 from shadelab.terms.power import SPEC_POWERS
 
 from .candidates import Candidate, SearchResult
-from .timing import fcos_throughput, fcos_timings
+from .timing import fcos_throughput, fcos_timings, timing_loop
 
 #: temporary power names are never reused in a process (a name is bound to one function for good)
 _TEMP_IDS = itertools.count()
@@ -141,14 +141,11 @@ def image_evidence(candidates: Sequence[Candidate], *, target: str = "blinn", wi
     return rows
 
 
-def speedups(candidates: Sequence[Candidate], *, target: str = "blinn", timing_size: int = 1 << 16,
-             repeats: int = 5) -> list[dict]:
-    """The compiled BRDF of the default scene's n = 100 material (``target``'s intensity form) with
-    each candidate as its power: ns per evaluation (:func:`fcos_timings`: the median of ``repeats``
-    timings after a warm-up, with their min and max) and the speedup over exact pow, whose timings
-    are taken before *and* after the candidates (both sets pooled), so that load during one timing
-    moves the reference less. No renders: the images are :mod:`shadelab.analysis.search.lossless`'s.
-    First row: the exact form."""
+def speedup_models(candidates: Sequence[Candidate], *, target: str = "blinn") -> tuple:
+    """The models :func:`speedups` times: the compiled BRDF of the default scene's n = 100 material
+    (``target``'s intensity form) with exact pow, then one ``(name, candidate, model)`` per candidate with
+    it as the power (registered under a temporary name while its model is made: the formula keeps the
+    function). Returns ``(exact model, rows)``; :func:`compile_speedups` compiles their loops ahead."""
     from shadelab.render import default_scene
 
     if target not in ("blinn", "phong"):
@@ -156,15 +153,37 @@ def speedups(candidates: Sequence[Candidate], *, target: str = "blinn", timing_s
     base = default_scene()
     probe = "glossy_green"
     exact = _scene_with_power(base, None, target).materials[probe].model
-    before = fcos_timings(exact, size=timing_size, repeats=repeats)
     rows = []
     temp = {f"_search_{next(_TEMP_IDS)}": c.fn for c in candidates}
     with _TemporaryPowers(temp):
         for key, c in zip(temp, candidates, strict=True):
             fw = c.name == "fisher_woo1994" and target == "phong"
             model = _scene_with_power(base, key, target, fisher_woo=fw).materials[probe].model
-            rows.append({"name": c.name + (" (as blinn, n' = 4n)" if fw else ""), "weight": c.weight,
-                         "max_err": c.max_err, "t": fcos_timings(model, size=timing_size, repeats=repeats)})
+            rows.append((c.name + (" (as blinn, n' = 4n)" if fw else ""), c, model))
+    return exact, rows
+
+
+def compile_speedups(models: tuple) -> None:
+    """Compile the timing loops of :func:`speedup_models`'s ``models`` now (0.3–0.6 s each), so that
+    :func:`speedups` given them only times: the report does it while it waits for its kernels."""
+    exact, rows = models
+    for model in (exact, *(m for _, _, m in rows)):
+        timing_loop(model)
+
+
+def speedups(candidates: Sequence[Candidate], *, target: str = "blinn", timing_size: int = 1 << 16,
+             repeats: int = 5, models: tuple | None = None) -> list[dict]:
+    """The compiled BRDF of the default scene's n = 100 material (``target``'s intensity form) with
+    each candidate as its power: ns per evaluation (:func:`fcos_timings`: the median of ``repeats``
+    timings after a warm-up, with their min and max) and the speedup over exact pow, whose timings
+    are taken before *and* after the candidates (both sets pooled), so that load during one timing
+    moves the reference less. No renders: the images are :mod:`shadelab.analysis.search.lossless`'s.
+    ``models``: :func:`speedup_models` of the same candidates, made (and compiled) before. First row: the
+    exact form."""
+    exact, made = models if models is not None else speedup_models(candidates, target=target)
+    before = fcos_timings(exact, size=timing_size, repeats=repeats)
+    rows = [{"name": name, "weight": c.weight, "max_err": c.max_err,
+             "t": fcos_timings(model, size=timing_size, repeats=repeats)} for name, c, model in made]
     ref = np.concatenate([before, fcos_timings(exact, size=timing_size, repeats=repeats)])
     rows.insert(0, {"name": "exact (pow)", "weight": 20.0, "max_err": 0.0, "t": ref})
     t_ref = float(np.median(ref))

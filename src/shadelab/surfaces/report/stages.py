@@ -458,9 +458,8 @@ def simplification(ctx, s):
                                            "for its timing); the full report and <code>shadelab simplify</code> "
                                            "measure it."))
         return
-    forms = [c for c in result.front if c.source != "exact"]
-    forms += [p for p in sr.evidence_forms(result, "blinn", best=3) if p not in forms]
-    rows = sr.speedups(forms)
+    forms, models = _speed_models(ctx)
+    rows = sr.speedups(forms, models=models)
     table(s, "Measured speed: the compiled BRDF of the n = 100 sphere (formula (5), one light, one channel) with "
              "each form as its power; median of 5 timings of 65,536 evaluations after a warm-up, [min, max] in "
              "brackets; the exact form timed before and after the others (10 timings). The images of every front "
@@ -721,10 +720,30 @@ def _precompile(ctx) -> None:
 
 
 def _compiled(ctx) -> None:
-    """Wait for the kernels :func:`_precompile` started compiling (nothing to wait for if it did not run)."""
+    """Wait for the kernels :func:`_precompile` started compiling (nothing to wait for if it did not run).
+    While the workers compile (a cold cache), the full report compiles the timing loops of the
+    simplification's measured forms (:func:`_speed_models`): at the report's end this process compiled
+    them alone, with the other core idle (3–5 s)."""
     compiling = ctx.cache.pop("compiling", None)
     if compiling is not None:
+        if not ctx.quick and compiling.running:
+            from shadelab.analysis import search as sr
+
+            sr.compile_speedups(_speed_models(ctx)[1])
         compiling.wait()
+
+
+def _speed_models(ctx):
+    """The forms whose compiled BRDF the simplification times (the front's cheap forms and the image
+    evidence's) and their models (:func:`shadelab.analysis.search.speedup_models`), made once."""
+    if "speed_models" not in ctx.cache:
+        from shadelab.analysis import search as sr
+
+        result = _search(ctx)
+        forms = [c for c in result.front if c.source != "exact"]
+        forms += [p for p in sr.evidence_forms(result, "blinn", best=3) if p not in forms]
+        ctx.cache["speed_models"] = (forms, sr.speedup_models(forms))
+    return ctx.cache["speed_models"]
 
 
 def findings_work(ctx, s):
