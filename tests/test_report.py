@@ -254,6 +254,37 @@ def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
     assert not side.start(default_scene(), None, tmp_path / "child", quick=True, fork=False).running
 
 
+_AFTER_FLIP = """
+import sys, numpy as np
+from pathlib import Path
+from shadelab.analysis import image_metrics
+from shadelab.surfaces.report import side
+assert side._fork_safe()
+a = np.random.default_rng(0).random((24, 24, 3)) + 0.1
+image_metrics.compare_images(a, 0.9 * a)
+assert image_metrics.flip_has_run() and not side._fork_safe()
+child = side.start(None, None, Path(sys.argv[1]), quick=True)
+assert child.running and not isinstance(child._proc, side._Forked)  # a fresh interpreter
+got = child.value("realism")
+assert got is not None and got[0]["results"], got
+child.close()
+print("OK")
+"""
+
+
+def test_a_process_that_ran_flip_starts_a_fresh_interpreter_not_a_fork(tmp_path):
+    """A fork of a process whose FLIP (OpenMP) has run would wait for ever in its own FLIP call: such a
+    process (a notebook that compared images, then builds a report) gets a fresh interpreter instead."""
+    import subprocess
+    import sys
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one CPU: the report runs every stage itself")
+    proc = subprocess.run([sys.executable, "-c", _AFTER_FLIP, str(tmp_path)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("OK"), proc.stderr
+
+
 def test_prepare_compiles_the_kernels_of_the_report_and_writes_nothing(tmp_path, monkeypatch, capsys):
     from cli_run import run
 

@@ -481,6 +481,17 @@ def ssim_map(
 _FLIP_TONEMAPPERS = ("aces", "hable", "reinhard")
 
 
+#: whether this process has called FLIP (:func:`flip_has_run`)
+_flip_ran = False
+
+
+def flip_has_run() -> bool:
+    """Whether this process has called FLIP: its OpenMP runtime then holds threads that a forked child
+    does not have, and FLIP in such a child waits for them for ever (the report forks its second process
+    only before, :func:`shadelab.surfaces.report.side.start`)."""
+    return _flip_ran
+
+
 def _flip_eval(image_true, image_test, dynamic_range, white, ppd, tonemapper, exposure_range):
     """(error map (H, W) float64, mean, the parameters FLIP used) from flip_evaluator, with every input
     checked first.
@@ -514,6 +525,8 @@ def _flip_eval(image_true, image_test, dynamic_range, white, ppd, tonemapper, ex
         ref, tst, srgb = display_encode(true, white=w), display_encode(test, white=w), True
     else:
         raise ShadelabError(f"unknown dynamic_range {dynamic_range!r}; use 'hdr' or 'ldr'")
+    global _flip_ran
+    _flip_ran = True
     err, mean, used = flip_evaluator.evaluate(
         np.ascontiguousarray(ref, dtype=np.float32),
         np.ascontiguousarray(tst, dtype=np.float32),

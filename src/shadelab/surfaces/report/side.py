@@ -129,9 +129,13 @@ def _fork_safe() -> bool:
     """Whether this process can fork the child: on Linux, while it runs one thread (a fork has only the
     thread that forked: a pool's work would wait forever for threads it does not have) and before Numba
     has started its threading layer (a GNU OpenMP runtime that has run ends any forked child that uses
-    it). The report's command starts the child before its first render; elsewhere, or in a process that
-    has shaded before, the child is a fresh interpreter."""
+    it), nor called FLIP (whose OpenMP runtime would make the child's FLIP wait for ever). The report's
+    command starts the child before its first render; elsewhere, or in a process that has shaded or
+    compared images before, the child is a fresh interpreter."""
     if not (sys.platform.startswith("linux") and hasattr(os, "fork")) or threading.active_count() > 1:
+        return False
+    metrics = sys.modules.get("shadelab.analysis.image_metrics")
+    if metrics is not None and metrics.flip_has_run():  # FLIP's OpenMP runtime has threads: the same
         return False
     mod = sys.modules.get("numba.np.ufunc.parallel")
     return mod is None or not getattr(mod, "_is_initialized", True)
