@@ -898,6 +898,7 @@ def _load(name: str, path: Path, source: str, kernels=_KERNELS):
     except BaseException:
         del sys.modules[name]
         raise
+
     def guard(kernel, disp):
         if disp._cache is not None and not isinstance(disp._cache, _GuardedCache):
             disp._cache = _GuardedCache(disp._cache, f"{name}.{kernel}")
