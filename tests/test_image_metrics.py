@@ -484,3 +484,29 @@ def test_object_maps_on_the_box_equal_flip_on_the_whole_frame():
     _, _, used = flip_evaluator.evaluate(ref.astype(np.float32), test.astype(np.float32), "HDR", applyMagma=False)
     near = im.flip_map(ref[narrow], test[narrow], exposure_range=(used["startExposure"], used["stopExposure"]))
     assert np.abs(near[mask[narrow]] - emap[mask]).max() > 1e-4
+
+
+def test_flip_on_one_thread_gives_the_same_map():
+    """The report's second process runs FLIP on one OpenMP thread (image_metrics.set_flip_threads): the
+    same error map as on the default threads, bit for bit."""
+    import subprocess
+    import sys
+
+    script = """
+import numpy as np
+from shadelab.analysis import image_metrics as im
+rng = np.random.default_rng(3)
+a = rng.random((40, 56, 3)) * 2.0
+b = np.clip(a + rng.normal(scale=0.05, size=a.shape), 0.0, None)
+m0 = im.flip_map(a, b)
+assert im.set_flip_threads(1)
+m1 = im.flip_map(a, b)
+assert np.array_equal(m0, m1), np.abs(m0 - m1).max()
+import ctypes, flip_evaluator
+from pathlib import Path
+lib = sorted((Path(flip_evaluator.__file__).resolve().parent.parent / "flip_evaluator.libs").glob("libgomp*.so*"))[0]
+assert ctypes.CDLL(str(lib)).omp_get_max_threads() == 1
+print("OK")
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "OK", proc.stderr

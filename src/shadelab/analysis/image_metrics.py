@@ -481,6 +481,26 @@ def ssim_map(
 _FLIP_TONEMAPPERS = ("aces", "hable", "reinhard")
 
 
+def set_flip_threads(n: int) -> bool:
+    """Run FLIP on ``n`` OpenMP threads in this thread from now on: ``omp_set_num_threads`` of the OpenMP
+    runtime that flip_evaluator loaded (its own copy, in its ``.libs`` folder). False, changing nothing,
+    where that runtime is not found. The report's second process uses one: at its lower priority beside
+    the report's busy process, a FLIP call lasts until its second thread gets a core (the quick report's
+    realism comparison, its first work: 2.3–2.95 s on two threads, 1.9 s on one, with
+    ``OMP_NUM_THREADS=1``, 2026-12-22)."""
+    import ctypes
+    from pathlib import Path
+
+    libs = Path(flip_evaluator.__file__).resolve().parent.parent / "flip_evaluator.libs"
+    for lib in sorted(libs.glob("libgomp*.so*")) if libs.is_dir() else ():
+        try:
+            ctypes.CDLL(str(lib)).omp_set_num_threads(int(n))
+            return True
+        except (OSError, AttributeError):
+            continue
+    return False
+
+
 #: whether this process has called FLIP (:func:`flip_has_run`)
 _flip_ran = False
 

@@ -213,9 +213,11 @@ def main() -> int:
 def _serve(scene, spec: dict, out) -> None:
     """Compute the values and stages ``spec`` names for ``scene`` and send each to ``out`` as a pickled
     frame ``(kind, key, payload, (wall, cpu seconds))`` as soon as it is done."""
+    from shadelab.analysis.image_metrics import set_flip_threads
     from shadelab.surfaces.report import stages
     from shadelab.surfaces.report.document import Context, Section
 
+    set_flip_threads(1)  # beside the report's busy process (image_metrics.set_flip_threads)
     ctx = Context(scene, Path(spec["folder"]), spec["quick"])
 
     def send(kind, key, payload, t0, c0):
