@@ -257,4 +257,4 @@ _ROW3 = np.dtype((np.void, 24))
 
 def _gather(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """The pixels ``idx`` (flat indices) of a per-pixel array ``(rows, width, k)``: ``(len(idx), k)``."""
-    return np.take(a.reshape(-1, a.shape[-1]), idx, axis=0)
+    return np.take(a.reshape(a.shape[0] * a.shape[1], a.shape[-1]), idx, axis=0)  # (-1, 0): ambiguous
