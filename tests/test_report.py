@@ -285,6 +285,29 @@ def test_a_process_that_ran_flip_starts_a_fresh_interpreter_not_a_fork(tmp_path)
     assert proc.returncode == 0 and proc.stdout.strip().endswith("OK"), proc.stderr
 
 
+def test_the_report_compiles_the_kernels_of_the_materials_its_gallery_shades_with_them(tmp_path):
+    """shade() gives fewer than AUTO_MIN_POINTS points to NumPy: the quick report's pictures (one sample a
+    pixel, 200 wide) shade the spheres that way and only the floor with a kernel, so a cold quick report
+    compiles one kernel, not 21; the full report's supersampled pictures need them all."""
+    from shadelab.illumination.shading import AUTO_MIN_POINTS
+    from shadelab.render import default_scene
+    from shadelab.surfaces.report import stages
+    from shadelab.surfaces.report.document import Context
+
+    scene = default_scene()
+    for quick, expected in ((True, {"floor"}), (False, set(scene.materials))):
+        ctx = Context(scene, tmp_path, quick)
+        names = stages._kernel_materials(ctx)
+        assert names == expected, quick
+        width = min(ctx.width, stages.GALLERY_WIDTH)
+        for g in (stages._gbuffer(ctx, width), stages._supersampled(ctx, width)):
+            for i, name in enumerate(g.materials):
+                if name not in names:
+                    assert (g.material_id == i).sum() < AUTO_MIN_POINTS
+        families = {m.family.name for m in stages.report_models(scene, names)}
+        assert families == ({"lambert"} if quick else {m.family.name for m in stages.report_models(scene)})
+
+
 def test_prepare_compiles_the_kernels_of_the_report_and_writes_nothing(tmp_path, monkeypatch, capsys):
     from cli_run import run
 

@@ -48,11 +48,19 @@ def _render(ctx, scene, width=None):
     if ctx.scene.shading != "pixel":
         return render(scene, width=w, height=h, spp=spp)
     k = int(round(np.sqrt(spp)))
-    key = ("supersampled", w, h, k)
-    if key not in ctx.cache:
-        ctx.cache[key] = raycast(ctx.scene, width=w * k, height=h * k)
-    img = shade_gbuffer(ctx.cache[key], ctx.scene, scene.materials)
+    img = shade_gbuffer(_supersampled(ctx, w), ctx.scene, scene.materials)
     return img.reshape(h, k, w, k, 3).mean(axis=(1, 3)).astype(np.float32) if k > 1 else img.astype(np.float32)
+
+
+def _supersampled(ctx, width: int):
+    """The G-buffer of :func:`_render`'s pictures at ``width``: √spp × √spp samples a pixel (one in quick
+    mode), ray cast once and kept in ``ctx.cache``."""
+    h = int(round(width * ctx.scene.height / ctx.scene.width))
+    k = int(round(np.sqrt(1 if ctx.quick else ctx.scene.spp)))
+    key = ("supersampled", width, h, k)
+    if key not in ctx.cache:
+        ctx.cache[key] = raycast(ctx.scene, width=width * k, height=h * k)
+    return ctx.cache[key]
 
 
 def _gbuffer(ctx, width: int):
@@ -73,7 +81,7 @@ def gallery(ctx, s):
                "are translated into each model: shared coefficients (kd, ks, n) carry over, exponents become "
                "roughness by α = √(2/(n+2)) (Walter et al. 2007); the floor keeps its Lambert material. "
                "The cheap forms replace xⁿ inside the Blinn model.")
-    width = min(ctx.width, 384)
+    width = min(ctx.width, GALLERY_WIDTH)
     s.blocks.append(Block("heading", text="Classic, physically based and empirical models"))
     timings = []
     gbuf = _gbuffer(ctx, width)
@@ -107,6 +115,8 @@ def gallery(ctx, s):
     ctx.cache["gallery_pixels"] = int(gbuf.mask.sum())
 
 
+#: the gallery's pictures are at most this wide (pixels)
+GALLERY_WIDTH = 384
 #: timing repeats of the gallery's shading (full report, quick report)
 REPEATS = {False: 5, True: 3}
 
@@ -690,12 +700,29 @@ def _rank_disagreements(rows) -> list[tuple[str, int, int]]:
     return out
 
 
-def report_models(scene) -> list:
+def report_models(scene, materials=None) -> list:
     """The models the gallery shades: every registered model's translation of ``scene``'s materials (the
-    kernels a report of ``scene`` compiles)."""
+    kernels a report of ``scene`` compiles); ``materials``: of those material names only."""
     models = [mat.model for name, fam in REGISTRY.items() if fam.category != "diffuse" and not name.startswith("_")
-              for mat in scene_with(scene, name).materials.values()]
+              for key, mat in scene_with(scene, name).materials.items() if materials is None or key in materials]
     return [m for m in models if getattr(m, "family", None) is not None]
+
+
+def _kernel_materials(ctx):
+    """The scene's materials that the gallery shades with compiled kernels (None: all of them): those with
+    :data:`~shadelab.illumination.shading.AUTO_MIN_POINTS` pixels or more in its pictures' or its timings'
+    G-buffer, since ``shade`` gives fewer to NumPy. In the quick report (one sample a pixel, 200 pixels
+    wide) that is the floor alone: one kernel to compile on a cold cache instead of 21."""
+    from shadelab.illumination.shading import AUTO_MIN_POINTS
+
+    if ctx.scene.shading != "pixel":
+        return None
+    width = min(ctx.width, GALLERY_WIDTH)
+    names = set()
+    for g in (_gbuffer(ctx, width), _supersampled(ctx, width)):
+        counts = np.bincount(g.material_id[g.material_id >= 0], minlength=len(g.materials))
+        names |= {g.materials[i] for i, c in enumerate(counts) if c >= AUTO_MIN_POINTS}
+    return names
 
 
 def prepare_kernels(scene) -> int:
@@ -716,7 +743,8 @@ def _precompile(ctx) -> None:
     the first render."""
     from shadelab.kernels import precompile_start
 
-    ctx.cache["compiling"] = precompile_start(report_models(ctx.scene), lights=len(ctx.scene.lights))
+    ctx.cache["compiling"] = precompile_start(report_models(ctx.scene, _kernel_materials(ctx)),
+                                              lights=len(ctx.scene.lights))
 
 
 def _compiled(ctx) -> None:
