@@ -285,27 +285,32 @@ def test_a_process_that_ran_flip_starts_a_fresh_interpreter_not_a_fork(tmp_path)
     assert proc.returncode == 0 and proc.stdout.strip().endswith("OK"), proc.stderr
 
 
-def test_the_report_compiles_the_kernels_of_the_materials_its_gallery_shades_with_them(tmp_path):
-    """shade() gives fewer than AUTO_MIN_POINTS points to NumPy: the quick report's pictures (one sample a
-    pixel, 200 wide) shade the spheres that way and only the floor with a kernel, so a cold quick report
-    compiles one kernel, not 21; the full report's supersampled pictures need them all."""
+def test_the_report_compiles_the_kernels_its_timings_use_and_draws_with_the_cached_ones(tmp_path, monkeypatch):
+    """shade() gives fewer than AUTO_MIN_POINTS points to NumPy: the gallery's timings (one sample a pixel)
+    shade the spheres that way and only the floor with a kernel, so the report compiles one kernel, not 21;
+    its supersampled pictures take kernels only where the cache holds them, NumPy otherwise."""
+    import shadelab.kernels
     from shadelab.illumination.shading import AUTO_MIN_POINTS
     from shadelab.render import default_scene
     from shadelab.surfaces.report import stages
     from shadelab.surfaces.report.document import Context
 
     scene = default_scene()
-    for quick, expected in ((True, {"floor"}), (False, set(scene.materials))):
+    for quick in (True, False):
         ctx = Context(scene, tmp_path, quick)
-        names = stages._kernel_materials(ctx)
-        assert names == expected, quick
-        width = min(ctx.width, stages.GALLERY_WIDTH)
-        for g in (stages._gbuffer(ctx, width), stages._supersampled(ctx, width)):
-            for i, name in enumerate(g.materials):
-                if name not in names:
-                    assert (g.material_id == i).sum() < AUTO_MIN_POINTS
-        families = {m.family.name for m in stages.report_models(scene, names)}
-        assert families == ({"lambert"} if quick else {m.family.name for m in stages.report_models(scene)})
+        assert stages._kernel_materials(ctx) == {"floor"}, quick
+        g = stages._gbuffer(ctx, min(ctx.width, stages.GALLERY_WIDTH))
+        for i, name in enumerate(g.materials):
+            assert ((g.material_id == i).sum() >= AUTO_MIN_POINTS) == (name == "floor")
+        assert {m.family.name for m in stages.report_models(scene, {"floor"})} == {"lambert"}
+    ctx = Context(scene, tmp_path, False)
+    pictures = stages._supersampled(ctx, stages.GALLERY_WIDTH)
+    assert stages._materials_on_kernels(pictures) == set(scene.materials)  # 2 × 2 samples a pixel
+    ggx = stages.scene_with(scene, "ggx")
+    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path / "empty-cache"))
+    assert stages._picture_backend(ctx, pictures, ggx) == "numpy"
+    monkeypatch.setattr(shadelab.kernels, "uncompiled", lambda models, **kw: [])
+    assert stages._picture_backend(ctx, pictures, ggx) == "auto"
 
 
 def test_prepare_compiles_the_kernels_of_the_report_and_writes_nothing(tmp_path, monkeypatch, capsys):

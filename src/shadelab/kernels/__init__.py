@@ -84,7 +84,7 @@ from shadelab.kernels._codegen import (
 mathops.jit_ready()
 
 __all__ = ["FASTMATH", "TILE", "TILE_F32", "Compiling", "cache_dir", "eval_f", "eval_fcos", "kernels_for", "precompile",
-           "precompile_start", "shade_points", "threads"]
+           "precompile_start", "shade_points", "threads", "uncompiled"]
 
 
 _DTYPES = (np.float32, np.float64)
@@ -261,6 +261,17 @@ def _is_compiled(model, entry: str, entries: set | None = None) -> bool:
     """Whether the disk cache holds machine code of ``entry`` of ``model``'s kernel module (any signature)."""
     name = _module_name(model.family, model.options, _grey(model))
     return (name, entry) in (_compiled_entries() if entries is None else entries)
+
+
+def uncompiled(models, dtype=np.float64, *, lights: int = 2) -> list:
+    """The models among ``models`` whose light pass for shading with ``lights`` lights in ``dtype`` the disk
+    cache does not hold (all of them while the shade frame is missing): what shading them would compile
+    first, from one listing of the cache."""
+    dt = _dtype(dtype)
+    entry, entries = _shade_entry(dt, lights), _compiled_entries()
+    if not _frame_compiled(entry, entries):
+        return list(models)
+    return [m for m in models if not _is_compiled(m, entry, entries)]
 
 
 def _compile_shade(spec) -> None:

@@ -48,8 +48,31 @@ def _render(ctx, scene, width=None):
     if ctx.scene.shading != "pixel":
         return render(scene, width=w, height=h, spp=spp)
     k = int(round(np.sqrt(spp)))
-    img = shade_gbuffer(_supersampled(ctx, w), ctx.scene, scene.materials)
+    g = _supersampled(ctx, w)
+    img = shade_gbuffer(g, ctx.scene, scene.materials, backend=_picture_backend(ctx, g, scene))
     return img.reshape(h, k, w, k, 3).mean(axis=(1, 3)).astype(np.float32) if k > 1 else img.astype(np.float32)
+
+
+def _picture_backend(ctx, g, scene) -> str:
+    """``"auto"`` (shade()'s choice: kernels for 4096 points or more) when the disk cache holds the kernels
+    of ``scene``'s materials that would take them on the G-buffer ``g``, else ``"numpy"``: the gallery's 20
+    pictures take ≈ 1 s more with NumPy, compiling their kernels ≈ 20 CPU-seconds (a cold cache;
+    ``shadelab analyze --prepare``, run by ``make install``, compiles them). The same values either way
+    (to 1e-12)."""
+    from shadelab.kernels import uncompiled
+
+    models = [scene.materials[name].model for name in _materials_on_kernels(g)]
+    models = [m for m in models if getattr(m, "family", None) is not None]
+    return "numpy" if uncompiled(models, lights=len(ctx.scene.lights)) else "auto"
+
+
+def _materials_on_kernels(g) -> set:
+    """The materials of the G-buffer ``g`` that ``shade`` gives to a compiled kernel: those with
+    :data:`~shadelab.illumination.shading.AUTO_MIN_POINTS` pixels or more (fewer go to NumPy)."""
+    from shadelab.illumination.shading import AUTO_MIN_POINTS
+
+    counts = np.bincount(g.material_id[g.material_id >= 0], minlength=len(g.materials))
+    return {g.materials[i] for i, c in enumerate(counts) if c >= AUTO_MIN_POINTS}
 
 
 def _supersampled(ctx, width: int):
@@ -709,20 +732,13 @@ def report_models(scene, materials=None) -> list:
 
 
 def _kernel_materials(ctx):
-    """The scene's materials that the gallery shades with compiled kernels (None: all of them): those with
-    :data:`~shadelab.illumination.shading.AUTO_MIN_POINTS` pixels or more in its pictures' or its timings'
-    G-buffer, since ``shade`` gives fewer to NumPy. In the quick report (one sample a pixel, 200 pixels
-    wide) that is the floor alone: one kernel to compile on a cold cache instead of 21."""
-    from shadelab.illumination.shading import AUTO_MIN_POINTS
-
+    """The scene's materials whose kernels the report compiles as it starts (None: all of them): those the
+    gallery's timings shade with kernels (:func:`_materials_on_kernels` of its one-sample G-buffer), the
+    floor alone for the default scene. Its pictures use the kernels the cache holds and NumPy otherwise
+    (:func:`_picture_backend`): on a cold cache one kernel to compile instead of 21."""
     if ctx.scene.shading != "pixel":
         return None
-    width = min(ctx.width, GALLERY_WIDTH)
-    names = set()
-    for g in (_gbuffer(ctx, width), _supersampled(ctx, width)):
-        counts = np.bincount(g.material_id[g.material_id >= 0], minlength=len(g.materials))
-        names |= {g.materials[i] for i, c in enumerate(counts) if c >= AUTO_MIN_POINTS}
-    return names
+    return _materials_on_kernels(_gbuffer(ctx, min(ctx.width, GALLERY_WIDTH)))
 
 
 def prepare_kernels(scene) -> int:
