@@ -3,6 +3,7 @@ every table holds numbers, not placeholders (Playwright driving Debian's system 
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 from pathlib import Path
@@ -39,6 +40,8 @@ def test_report_files(report):
         assert (report.parent / src).stat().st_size > 500, src
     # nothing left beside the report from its temporary folder
     assert [p.name for p in report.parent.parent.iterdir()] == ["report"]
+    # the objects the report left out of the garbage collector's passes are back in them
+    assert gc.get_freeze_count() == 0
 
 
 def _table(html: str, caption_start: str) -> list[list[str]]:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from shadelab.analysis.study import ModelSpec, StudySpec, load_results, run_study, rusinkiewicz_grid
-from shadelab.analysis.study.results import Journal
+from shadelab.analysis.study.results import Journal, consolidate
 from shadelab.analysis.study.summary import pareto_front
 
 MATERIALS = ["blue-acrylic", "chrome", "white-fabric"]
@@ -46,6 +46,28 @@ def test_weights_integrate_the_solid_angle_measure():
 def test_pareto_front_hand_example():
     pts = [("a", 10, 0.5), ("b", 20, 0.3), ("c", 30, 0.4), ("d", 40, 0.1), ("e", 10, 0.6)]
     assert pareto_front(pts) == ["a", "b", "d"]
+
+
+def test_results_read_again_are_fresh_copies_and_follow_the_file(tmp_path):
+    # load_results keeps the file it read last: a caller's changes must not reach the next caller, and a
+    # file written anew (another size or time) must be read anew
+    def write(values):
+        (tmp_path / "journal.jsonl").unlink(missing_ok=True)
+        journal = Journal(tmp_path)
+        for i, v in enumerate(values):
+            journal.append({"id": f"t{i}", "value": v})
+        return consolidate(tmp_path, [f"t{i}" for i in range(len(values))], {"note": "first"})
+
+    path = write([1.5, 2.5])
+    rows, meta = load_results(path)
+    assert [r["value"] for r in rows] == [1.5, 2.5] and meta == {"note": "first"}
+    rows[0]["value"], meta["note"] = -1.0, "changed"
+    rows.append({"id": "extra"})
+    again, meta2 = load_results(tmp_path)  # the folder: the same file
+    assert [r["value"] for r in again] == [1.5, 2.5] and meta2 == {"note": "first"}
+    time.sleep(0.01)
+    write([7.0, 8.0, 9.0])
+    assert [r["value"] for r in load_results(path)[0]] == [7.0, 8.0, 9.0]
 
 
 def test_local_cluster_equals_in_process_bit_for_bit(tmp_path):

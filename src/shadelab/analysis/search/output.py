@@ -79,8 +79,11 @@ def plot_front(result: SearchResult, path: str | Path) -> None:
     ax.set_title("Cheap forms of the specular power xⁿ: cost against error")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7.5, loc="lower left", framealpha=0.9)
-    # one layout, then the labels placed in the axes it leaves (they stay inside the axes' frame)
-    fig.tight_layout()
+    # fixed margins for the axis labels and ticks (inches: the figure's size is fixed), then the labels
+    # placed inside the axes' frame; tight_layout measured the log axis's ticks and the labels before
+    # their placement: 0.2 s of the figure's 0.65 s (2026-12-22)
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.78 / w, right=1 - 0.15 / w, bottom=0.58 / h, top=1 - 0.36 / h)
     place_labels(fig, ax, labels)
     path = Path(path)
     with atomic_path(path) as tmp:

@@ -96,21 +96,38 @@ def consolidate(folder: Path, order: list[str], meta: dict) -> Path:
     return path
 
 
+#: the last file :func:`load_results` read: (path, size, modification time) -> (rows, metadata)
+_last_read: dict = {}
+
+
 def load_results(path) -> tuple[list[dict], dict]:
-    """Rows (list of dicts) and metadata of a results file (``results.parquet``, or a folder holding it)."""
-    import pyarrow.parquet as pq
+    """Rows (list of dicts) and metadata of a results file (``results.parquet``, or a folder holding it).
+
+    The file last read is kept while its size and modification time stay the same (a report reads the
+    shipped file three times: 50 ms each after the first); each call gets its own copies of the rows and
+    the metadata, which the caller may change."""
+    import copy
 
     path = Path(path)
     if path.is_dir():
         path = path / TABLE
-    if not path.exists():
-        raise ShadelabError(f"study results: no such file {path}")
     try:
-        table = pq.read_table(path)
-    except Exception as exc:  # noqa: BLE001 — any unreadable file is the user's wrong path
-        raise ShadelabError(f"study results: {path} is not a Parquet results file ({exc})") from None
-    meta = json.loads((table.schema.metadata or {}).get(b"shadelab_study", b"{}"))
-    return table.to_pylist(), meta
+        st = path.stat()
+    except OSError:
+        raise ShadelabError(f"study results: no such file {path}") from None
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _last_read:
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path)
+        except Exception as exc:  # noqa: BLE001 — any unreadable file is the user's wrong path
+            raise ShadelabError(f"study results: {path} is not a Parquet results file ({exc})") from None
+        meta = json.loads((table.schema.metadata or {}).get(b"shadelab_study", b"{}"))
+        _last_read.clear()
+        _last_read[key] = (table.to_pylist(), meta)
+    rows, meta = _last_read[key]
+    return [dict(r) for r in rows], copy.deepcopy(meta)
 
 
 def shipped_results() -> Path:

@@ -8,6 +8,7 @@ leaves a half-written report, and never deletes a file shadelab did not write.
 from __future__ import annotations
 
 import datetime as _dt
+import gc
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -47,6 +48,10 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
         # the second process starts at once, at a lower priority: the first work (the kernels' compilation
         # on a cold cache, the findings' search and image evidence) uses both cores for part of its time,
         # and the child takes what it leaves; the stages after it are single-threaded
+        # what exists now (the loaded modules: ≈ 90,000 objects) is left out of the cyclic garbage
+        # collector's passes until the report ends, in this process and in a forked child (which then also
+        # shares those pages): the report's full collections took 0.42 s, 0.31 s so (2026-12-22)
+        gc.freeze()
         beside = side.start(None if builtin else scene, scene_file, folder, quick)
 
         def from_side(key):
@@ -108,6 +113,7 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                 run(key, title, stage)
             take_side()
         finally:
+            gc.unfreeze()
             beside.close()
             compiling = ctx.cache.pop("compiling", None)  # kernel workers of a stage that failed
             if compiling is not None:
