@@ -192,7 +192,10 @@ def albedo_curves(curves: dict, title="Directional albedo", per_panel: int = 9):
         ax.legend(loc="best", fontsize=7)
     axes[0][0].set_ylabel("albedo ρ(θ) (fraction reflected)")
     fig.suptitle(title)
-    fig.tight_layout()
+    # fixed margins (inches; the report crops a figure to its content), as tight_layout gave them: it
+    # measured every tick label, 0.05-0.1 s of the figure's 0.25 s (2026-12-22)
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.62 / w, right=1 - 0.22 / w, bottom=0.55 / h, top=1 - 0.43 / h, wspace=0.06)
     return fig
 
 
