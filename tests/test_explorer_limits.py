@@ -33,6 +33,31 @@ def test_kernel_gate_serves_numpy_while_compiling_and_respects_its_cap():
     np.testing.assert_allclose(k, n, rtol=1e-10, atol=1e-13)
 
 
+def test_kernel_gate_compiles_in_a_worker_process_then_loads_the_kernel(monkeypatch):
+    # the requests answered during a compilation must not wait for its GIL: the gate has a worker
+    # process compile the frames' kernel (float64, the request's lights) into the disk cache
+    import shadelab.kernels as kernels
+
+    calls = []
+    real = kernels.precompile_start
+
+    def recording(models, dtype=np.float64, **kw):
+        calls.append(([m.family.name for m in models], np.dtype(dtype), kw))
+        return real(models, dtype, **kw)
+
+    monkeypatch.setattr(kernels, "precompile_start", recording)
+    gate = server.KernelGate(limit=1)
+    lights = [api.LightSpec(direction=(0.5, 0.5, 0.7)).build(), api.LightSpec(direction=(-0.5, 0.5, 0.7)).build()]
+    model = get_model("ward", alpha_x=0.21)
+    assert gate.backend(model, lights) == "numpy"
+    for _ in range(1200):
+        if gate.stats()["ready"] == 1:
+            break
+        time.sleep(0.05)
+    assert gate.stats()["ready"] == 1 and gate.backend(model, lights) == "auto"
+    assert calls == [(["ward"], np.dtype(np.float64), {"lights": 2, "workers": 1, "background": True})]
+
+
 def test_fit_past_its_time_limit_is_stopped_with_422():
     worker = server.FitWorker(limit=0.05)
     body = api.FitRequest.model_validate({"model": {"name": "cook_torrance"}, "target": {"name": "blinn"},

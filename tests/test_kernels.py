@@ -699,6 +699,19 @@ def test_precompile_start_returns_while_the_workers_compile_and_close_stops_them
     assert precompile_start(models, lights=2).wait() == 0
 
 
+def test_precompile_start_in_the_background_uses_a_worker_even_for_one_model(tmp_path, monkeypatch):
+    # a server's compilation must not run in its own process (Numba holds the GIL while it compiles):
+    # with background=True one model on one worker is compiled by a worker process too
+    from shadelab.kernels import _is_compiled, precompile_start
+
+    _cold_cache(tmp_path, monkeypatch)
+    model = shadelab.get_model("lambert", kd=(0.3, 0.2, 0.1))
+    started = precompile_start([model], lights=1, workers=1, background=True)
+    assert started.count == 1 and len(started._procs) == 1 and not _is_compiled(model, "pass1")
+    assert started.wait() == 1 and _is_compiled(model, "pass1")
+    assert precompile_start([model], lights=1, workers=1, background=True).wait() == 0  # cached: no worker
+
+
 def _random_values(family, rng) -> dict:
     """Grey values of every parameter of ``family``, drawn in its range (log ranges for exponents)."""
     out = {}

@@ -326,7 +326,8 @@ class Compiling:
                 p.wait()
 
 
-def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None) -> Compiling:
+def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int | None = None,
+                     background: bool = False) -> Compiling:
     """Start compiling the light passes of ``models`` (``dtype``, for shading with ``lights`` lights:
     one light has a pass of its own in float32) that the disk cache does not hold yet, and the shade frame
     if it is missing (once: it serves every model), in ``workers`` processes at once (default: one per
@@ -340,7 +341,8 @@ def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int 
     ``python -m shadelab.kernels.warm`` (not a multiprocessing child, which would import the caller's
     ``__main__`` again). A worker that fails costs nothing but time: what it did not compile is compiled
     on first use, with the same results. With one model, or one CPU, this process compiles it (before
-    returning).
+    returning), unless ``background``: then always in worker processes (a server answering requests
+    meanwhile, whose threads would wait for the GIL of a compilation in its own process).
     """
     dt = _dtype(dtype)
     entry = _shade_entry(dt, lights)
@@ -355,7 +357,7 @@ def precompile_start(models, dtype=np.float64, *, lights: int = 2, workers: int 
     if todo and not _frame_compiled(entry, entries):
         todo[0][5] = True  # the first model compiles the shade frame too, once (it serves every model)
     n_workers = min(workers or os.cpu_count() or 1, len(todo))
-    if n_workers <= 1:
+    if n_workers == 0 or (n_workers == 1 and not background):
         for spec in todo:
             _compile_shade(spec)
         return Compiling([], len(todo))

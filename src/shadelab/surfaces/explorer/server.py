@@ -137,9 +137,12 @@ class KernelGate:
     Every new model variant (family, options, grey/RGB parameters) needs its own compiled kernel: 3–6 s
     of CPU and ≈ 5 MB that Numba never frees. A request for a variant whose kernel is not ready is
     answered at once with the NumPy reference (:func:`shadelab.shade` ``backend="numpy"``: the same
-    values to 1e-12), while the kernel compiles in one background thread (one compilation at a time);
-    later requests use it. At most ``limit`` kernels are compiled per process; past that, new variants
-    stay on the NumPy path. So no request waits for a compilation, and CPU and memory stay bounded."""
+    values to 1e-12), while the kernel compiles in a worker process (one compilation at a time, started
+    and awaited by a background thread; Numba holds the GIL while it compiles, and the requests answered
+    meanwhile waited for it when it compiled in this process: a cold model change's answers took up to
+    514 ms, 276 ms in the median, 2026-12-22), which this process then loads from the disk cache; later
+    requests use it. At most ``limit`` kernels are compiled per process; past that, new variants stay on
+    the NumPy path. So no request waits for a compilation, and CPU and memory stay bounded."""
 
     def __init__(self, limit: int = api.MAX_KERNELS):
         self.limit = limit
@@ -175,8 +178,13 @@ class KernelGate:
         return "numpy"
 
     def _compile(self, k, model, lights) -> None:
+        from shadelab.kernels import precompile_start
+
         ok = False
         try:
+            # the frames' precision (float64 rasters) and lights; a worker that fails costs only time: the
+            # render below then compiles here, as before
+            precompile_start([model], np.float64, lights=len(lights), workers=1, background=True).wait()
             views.render_sphere(model, lights, size=api.MIN_SIZE, backend="kernel")
             ok = True
         except Exception:  # noqa: BLE001 - a kernel that does not compile: this variant stays on NumPy
