@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime
-import functools
 import os
 import platform
 import statistics
@@ -68,9 +67,15 @@ def light(i: int) -> list:
 
 @contextlib.contextmanager
 def backend_of(views, backend: str):
-    """Make the explorer's sphere renderer call ``shade`` with ``backend``."""
+    """Make the explorer's sphere renderer call ``shade`` with ``backend``, whatever backend its caller
+    passes (the server passes its kernel gate's: a ``functools.partial`` default would lose to it, and the
+    NumPy column measured the kernels)."""
     original = views.render_sphere
-    views.render_sphere = functools.partial(original, backend=backend)
+
+    def render(*args, **kwargs):
+        return original(*args, **{**kwargs, "backend": backend})
+
+    views.render_sphere = render
     try:
         yield
     finally:
@@ -83,18 +88,21 @@ def bench_frames(reps: int = 40) -> dict:
     names = server.default_models()
     specs = [{"name": n} for n in names]
 
-    def one(i, backend, shading):
+    def one(i, backend, shading, wait=False):
         # server.frame with the shading backend chosen: the same work as POST /api/frame but HTTP
         req = api.FrameRequest.model_validate({"models": specs, "size": 256, "lights": light(i), "shading": shading})
         t0 = time.perf_counter()
         with backend_of(views, backend):
-            frames = server.frame(req)["frames"]
-        return (time.perf_counter() - t0) * 1e3, [f["shade_ms"] for f in frames]
+            frames = server.frame(req, wait=wait)["frames"]
+        ms = (time.perf_counter() - t0) * 1e3
+        if backend == "auto" and shading == "pixel" and any(f["backend"] != "kernel" for f in frames):
+            raise SystemExit("the compiled column's frames were shaded by NumPy: a kernel is not ready")
+        return ms, [f["shade_ms"] for f in frames]
 
     configs = [(shading, backend) for shading in ("pixel", "vertex") for backend in ("auto", "numpy")]
     for shading, backend in configs:
-        for i in range(3):  # warm-up: compile kernels, fill rasters
-            one(i, backend, shading)
+        for i in range(3):  # warm-up: compile the kernels (waiting for them, as the server's warm-up does), fill rasters
+            one(i, backend, shading, wait=True)
     # the configurations take turns, so that the load of a shared machine affects them alike
     times = {c: ([], []) for c in configs}
     for i in range(reps):
@@ -277,8 +285,8 @@ def report(frames: dict, load: dict, changes: dict, where: str) -> str:
         backends = sorted({v[1] for v in changes.values()})
         lines += [f"**Model change** — each of the {len(changes)} registered models the page does not open with, "
                   "cold (kernel not compiled; answered by the "
-                  f"{' and '.join(backends)} path{'s' if len(backends) > 1 else ''} while it compiles in the "
-                  "background): one 256² frame and one BRDF view sent together, time until both answered: "
+                  f"{' and '.join(backends)} path{'s' if len(backends) > 1 else ''} while a worker process "
+                  "compiles it): one 256² frame and one BRDF view sent together, time until both answered: "
                   f"median {statistics.median(ms):.0f} ms, max {ms[-1]:.0f} ms "
                   f"(slowest: `{max(changes, key=lambda n: changes[n][0])}`). Target ≤ 1 s — "
                   f"**{'met' if ms[-1] <= 1000 else 'not met'}**.", ""]
