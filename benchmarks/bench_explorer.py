@@ -101,7 +101,7 @@ def bench_frames(reps: int = 40) -> dict:
 
     configs = [(shading, backend) for shading in ("pixel", "vertex") for backend in ("auto", "numpy")]
     for shading, backend in configs:
-        for i in range(3):  # warm-up: compile the kernels (waiting for them, as the server's warm-up does), fill rasters
+        for i in range(3):  # warm-up: compile the kernels (waiting, as the server warms up), fill rasters
             one(i, backend, shading, wait=True)
     # the configurations take turns, so that the load of a shared machine affects them alike
     times = {c: ([], []) for c in configs}
