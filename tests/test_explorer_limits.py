@@ -58,6 +58,27 @@ def test_kernel_gate_compiles_in_a_worker_process_then_loads_the_kernel(monkeypa
     assert calls == [(["ward"], np.dtype(np.float64), {"lights": 2, "workers": 1, "background": True})]
 
 
+def test_closing_the_kernel_gate_stops_its_worker_and_loads_nothing(tmp_path, monkeypatch):
+    # a server shutting down stops the compilation it started; the model is neither ready nor failed
+    monkeypatch.setenv("SHADELAB_KERNEL_CACHE", str(tmp_path))  # cold: the worker has seconds of work
+    gate = server.KernelGate(limit=2)
+    lights = [api.LightSpec(direction=(0.5, 0.5, 0.7)).build()]
+    model = get_model("sgd")
+    assert gate.backend(model, lights) == "numpy"
+    for _ in range(600):
+        if gate._compiling is not None:
+            break
+        time.sleep(0.01)
+    worker = gate._compiling._procs[0]
+    gate.close()
+    for _ in range(600):
+        if not gate.stats()["compiling"]:
+            break
+        time.sleep(0.01)
+    assert worker.poll() is not None and gate.stats() == {"ready": 0, "compiling": 0, "limit": 2}
+    assert not gate.failed
+
+
 def test_fit_past_its_time_limit_is_stopped_with_422():
     worker = server.FitWorker(limit=0.05)
     body = api.FitRequest.model_validate({"model": {"name": "cook_torrance"}, "target": {"name": "blinn"},

@@ -306,6 +306,7 @@ class Compiling:
     def __init__(self, procs: list, count: int):
         self._procs = procs
         self.count = count
+        self.stopped = False  # whether close() stopped it
 
     @property
     def running(self) -> bool:
@@ -320,6 +321,7 @@ class Compiling:
 
     def close(self) -> None:
         """Stop the workers that are still compiling."""
+        self.stopped = True
         for p in self._procs:
             if p.poll() is None:
                 p.kill()

@@ -151,6 +151,7 @@ class KernelGate:
         self.failed: set[str] = set()
         self._lock = threading.Lock()
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="explorer-compile")
+        self._compiling = None  # the worker process compiling now (shadelab.kernels.Compiling)
 
     @staticmethod
     def key(model) -> str:
@@ -180,23 +181,40 @@ class KernelGate:
     def _compile(self, k, model, lights) -> None:
         from shadelab.kernels import precompile_start
 
-        ok = False
+        ok = stopped = False
         try:
             # the frames' precision (float64 rasters) and lights; a worker that fails costs only time: the
-            # render below then compiles here, as before
-            precompile_start([model], np.float64, lights=len(lights), workers=1, background=True).wait()
-            views.render_sphere(model, lights, size=api.MIN_SIZE, backend="kernel")
-            ok = True
+            # render below then compiles here
+            compiling = precompile_start([model], np.float64, lights=len(lights), workers=1, background=True)
+            with self._lock:
+                self._compiling = compiling
+            compiling.wait()
+            stopped = compiling.stopped
+            if not stopped:  # else the server is shutting down (close)
+                views.render_sphere(model, lights, size=api.MIN_SIZE, backend="kernel")
+                ok = True
         except Exception:  # noqa: BLE001 - a kernel that does not compile: this variant stays on NumPy
             ok = False
         finally:
             with self._lock:
+                self._compiling = None
                 self.pending.discard(k)
-                (self.ready if ok else self.failed).add(k)
+                if ok:
+                    self.ready.add(k)
+                elif not stopped:
+                    self.failed.add(k)
 
     def stats(self) -> dict:
         with self._lock:
             return {"ready": len(self.ready), "compiling": len(self.pending), "limit": self.limit}
+
+    def close(self) -> None:
+        """Stop the worker process compiling now (the server is shutting down): its kernel is not loaded,
+        and a later request for it queues it again."""
+        with self._lock:
+            compiling = self._compiling
+        if compiling is not None:
+            compiling.close()
 
 
 KERNELS = KernelGate()
@@ -531,6 +549,7 @@ def create_app(*, warmup: bool = True, warm_all: bool = False, allowed_hosts=Non
         yield
         stop.set()
         FITS.stop()
+        KERNELS.close()
 
     app = FastAPI(title="shadelab explorer", lifespan=lifespan, docs_url=None, redoc_url=None, openapi_url=None)
     app.state.warmup = {"models": [], "seconds": 0.0}
