@@ -79,3 +79,25 @@ def test_plot_draws_the_spread(spread_rows):
     # the bottom row: the same spread divided by the rule 4n
     segs = ra.containers[0].lines[2][0].get_segments()
     np.testing.assert_allclose([s[1][1] for s in segs], [r["blinn_hi"] / (4 * r["n"]) for r in spread_rows])
+
+
+def test_log_axes_label_the_same_ticks_as_matplotlib_in_plain_text(rows):
+    # the α axis spans < 2 decades: Matplotlib labels minor ticks there (2, 3, 4, 6 × 10^k); the plain
+    # labels must be on exactly those ticks, as text without mathtext
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    from shadelab.analysis.logaxes import plain
+
+    assert plain(r"$\mathdefault{10^{3}}$") == "10³" and plain(r"$\mathdefault{2\times10^{-2}}$") == "2×10⁻²"
+    assert plain(r"$\mathdefault{10^{0}}$") == "10⁰" and plain("0.5") == "0.5" and plain("") == ""
+    fig = plot_equivalences(rows)
+    fig.canvas.draw()
+    alpha = fig.axes[1].yaxis
+    for ticks, reference in ((alpha.get_major_ticks(), LogFormatterSciNotation()),
+                             (alpha.get_minor_ticks(), LogFormatterSciNotation(labelOnlyBase=False))):
+        reference.set_axis(alpha)
+        reference.set_locs([t.get_loc() for t in ticks])
+        got = [t.label1.get_text() for t in ticks]
+        assert got == [plain(reference(t.get_loc())) for t in ticks]
+        assert not any("$" in g for g in got)
+    assert sum(bool(t.label1.get_text()) for t in alpha.get_minor_ticks()) >= 4  # 2, 3, 4, 6 × 10⁻¹ at least

@@ -272,6 +272,8 @@ def plot_power_costs(cost_rows, time_rows=None, path=None):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    from shadelab.analysis.logaxes import log_scale
+
     names = list(dict.fromkeys(r["power"] for r in cost_rows))
     colours = matplotlib.colormaps["tab20"].colors
     style = {}
@@ -292,8 +294,8 @@ def plot_power_costs(cost_rows, time_rows=None, path=None):
                 # zero cost (x**1 needs no operation) has no place on a log axis: left out of the line
                 ax.plot([r["n"] for r in rs], [r[key] if r[key] > 0 else np.nan for r in rs], label=name,
                         **style[name])
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        log_scale(ax, "x")
+        log_scale(ax, "y")
         ax.set_xlabel("exponent n")
         ax.set_ylabel(ylabel)
         ax.set_title(title)

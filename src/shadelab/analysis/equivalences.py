@@ -172,6 +172,8 @@ def plot_equivalences(rows, path=None):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    from shadelab.analysis.logaxes import log_scale
+
     ns = np.array([r["n"] for r in rows])
     has_alpha = all("alpha_fit" in r for r in rows)
     cols = 2 if has_alpha else 1
@@ -180,7 +182,7 @@ def plot_equivalences(rows, path=None):
     ax, ratio = axes[0, 0], axes[1, 0]
     _with_spread(ax, ns, rows, "blinn", "o-", "fitted Blinn n′ (to Phong n)")
     ax.plot(ns, rule_blinn(ns), "k--", label="rule n′ = 4n")
-    ax.set_yscale("log")
+    log_scale(ax, "y")
     ax.set_xlabel("Phong exponent n")
     ax.set_ylabel("equivalent Blinn–Phong exponent n′")
     ax.set_title("Phong n ↔ Blinn n′")
@@ -193,7 +195,7 @@ def plot_equivalences(rows, path=None):
         ax.plot(ns, rule_alpha(ns), "k--", label="rule α = sqrt(2/(n+2))")
         _with_spread(ax, ns, rows, "alpha_phong", "s-", "fitted Beckmann α (to Phong n)")
         ax.plot(ns, rule_alpha(4.0 * ns), "k:", label="rule α = sqrt(2/(4n+2))")
-        ax.set_yscale("log")
+        log_scale(ax, "y")
         ax.set_xlabel("exponent n")
         ax.set_ylabel("equivalent Beckmann RMS slope α")
         ax.set_title("Blinn n / Phong n ↔ Beckmann α")
@@ -203,7 +205,7 @@ def plot_equivalences(rows, path=None):
         ratio_a.set_ylabel("fit / rule (bars: spread)")
     for r in axes[1]:
         r.axhline(1.0, color="k", lw=0.8, ls="--")
-        r.set_xscale("log")
+        log_scale(r, "x")
         r.set_xlabel("exponent n")
         r.grid(True, alpha=0.3)
         r.legend(fontsize="small")

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from shadelab.analysis.logaxes import log_scale  # noqa: E402
 from shadelab.geometry import spherical_direction  # noqa: E402
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
@@ -214,9 +215,9 @@ def lines(series: dict, xlabel: str, ylabel: str, title: str, logx=False, logy=F
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     if logx:
-        ax.set_xscale("log")
+        log_scale(ax, "x")
     if logy:
-        ax.set_yscale("log")
+        log_scale(ax, "y")
     ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5))
     return fig
 
@@ -239,9 +240,9 @@ def faceted_lines(groups: dict, xlabel: str, ylabel: str, title: str, logx=False
         ax.set_title(panel)
         ax.legend(loc="best", fontsize=7)
         if logx:
-            ax.set_xscale("log")
+            log_scale(ax, "x")
         if logy:
-            ax.set_yscale("log")
+            log_scale(ax, "y")
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     for ax in axes[-1]:

@@ -477,6 +477,8 @@ def plot_brdf_front(result: BrdfSearchResult, path: str | Path | None = None) ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from shadelab.analysis.logaxes import log_scale
+
     fig, ax = plt.subplots(figsize=(10.0, 5.8), dpi=120)
     rows = result.rows
     ax.scatter([r.weight for r in rows], [r.max_err for r in rows], s=14, c="0.6", label="combinations", zorder=1)
@@ -487,7 +489,7 @@ def plot_brdf_front(result: BrdfSearchResult, path: str | Path | None = None) ->
     rec = {id(r) for _, r in result.recommended}
     ax.scatter([r.weight for r in rows if id(r) in rec], [r.max_err for r in rows if id(r) in rec], s=90,
                facecolor="none", edgecolor="C2", lw=1.6, label="recommended (per budget)", zorder=3)
-    ax.set_yscale("log")
+    log_scale(ax, "y")
     ys = [r.max_err for r in rows]
     ylo, yhi = min(ys) / 1.3, max(ys) * 1.3
     ax.set_ylim(ylo, yhi)

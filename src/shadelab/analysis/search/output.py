@@ -42,6 +42,7 @@ def plot_front(result: SearchResult, path: str | Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from shadelab.analysis.logaxes import log_scale
     from shadelab.render.image_io import atomic_path
 
     fig, ax = plt.subplots(figsize=(9.0, 5.6), dpi=120)
@@ -71,7 +72,7 @@ def plot_front(result: SearchResult, path: str | Path) -> None:
                                   xytext=(4, 3), textcoords="offset points", fontsize=6.5, color=color,
                                   arrowprops=LEADER))
     ax.axhline(floor, color="0.5", ls=":", lw=0.8, label=f"error 0 (exact forms) drawn at {floor:g}")
-    ax.set_yscale("log")
+    log_scale(ax, "y")
     ax.set_ylim(floor * 0.7, 1.0)
     ax.set_xlabel("cost per evaluation [add-equivalents: traced op counts × weights, pow = 20]")
     lo, hi = result.settings["n_range"]

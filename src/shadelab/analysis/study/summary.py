@@ -176,8 +176,10 @@ def cost_png(rows, loss: str) -> bytes:
                                   xytext=(3, 2), textcoords="offset points", arrowprops=LEADER))
     front = [r for r in tab if r["pareto"]]
     ax.plot([r["ops"] for r in front], [r["median_error"] for r in front], "C3--", lw=1, label="Pareto front")
+    from shadelab.analysis.logaxes import log_scale
+
     ax.set_xscale("log")
-    ax.set_yscale("log")
+    log_scale(ax, "y")
     # plain numbers at round values; no labels on the minor ticks (they collided on a log axis)
     from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
@@ -198,14 +200,14 @@ def cost_png(rows, loss: str) -> bytes:
 
 
 def _figures_key(rows) -> str:
-    """Digest of what the study's figures are drawn from: the rows, this module's and the label placer's
-    code, and Matplotlib's version (a figure drawn by other code or another Matplotlib is drawn anew)."""
+    """Digest of what the study's figures are drawn from: the rows, this module's, the label placer's and
+    the log axes' code, and Matplotlib's version (a figure drawn by other code or another Matplotlib is drawn anew)."""
     import matplotlib
 
-    from shadelab.analysis import labels
+    from shadelab.analysis import labels, logaxes
 
     h = hashlib.sha256(repr(rows).encode())
-    for mod in (sys.modules[__name__], labels):
+    for mod in (sys.modules[__name__], labels, logaxes):
         h.update(Path(mod.__file__).read_bytes())
     h.update(matplotlib.__version__.encode())
     return h.hexdigest()[:20]
