@@ -101,3 +101,22 @@ def test_log_axes_label_the_same_ticks_as_matplotlib_in_plain_text(rows):
         assert got == [plain(reference(t.get_loc())) for t in ticks]
         assert not any("$" in g for g in got)
     assert sum(bool(t.label1.get_text()) for t in alpha.get_minor_ticks()) >= 4  # 2, 3, 4, 6 × 10⁻¹ at least
+
+
+def test_log_axes_make_only_the_ticks_in_view_and_draw_the_same_pixels(rows):
+    from matplotlib.ticker import LogLocator
+
+    def pixels(fig):
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+    fig = plot_equivalences(rows)
+    ours = pixels(fig)
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            if axis.get_scale() == "log":
+                assert all(lo * (1 - 1e-9) <= t.get_loc() <= hi * (1 + 1e-9) for t in axis.get_minor_ticks())
+                axis.set_major_locator(LogLocator())  # Matplotlib's own: a decade more at each end
+                axis.set_minor_locator(LogLocator(subs="auto"))
+    assert np.array_equal(pixels(fig), ours)
