@@ -31,16 +31,16 @@ def minimax(core: Callable, n: float, p0, x: np.ndarray, maxiter: int = 1500) ->
     """Coefficients minimising ``max |core(x, n, *p) − x**n|`` over ``x`` (Nelder–Mead from ``p0``)."""
     t = x**n
 
-    def obj(p):
-        with np.errstate(all="ignore"):
-            f = core(x, n, *p)
-        e = np.max(np.abs(f - t))
+    def obj(p):  # ≈ 20,000 calls in a quick search: the array's own max, no errstate context per call
+        e = np.abs(core(x, n, *p) - t).max()
         return e if np.isfinite(e) else 1e9
 
-    best = minimize(obj, np.asarray(p0, float), method="Nelder-Mead",
-                    options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": maxiter})
-    # one restart from the optimum: Nelder–Mead's simplex often stalls on a max-type objective
-    again = minimize(obj, best.x, method="Nelder-Mead", options={"xatol": 1e-8, "fatol": 1e-11, "maxiter": maxiter})
+    with np.errstate(all="ignore"):
+        best = minimize(obj, np.asarray(p0, float), method="Nelder-Mead",
+                        options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": maxiter})
+        # one restart from the optimum: Nelder–Mead's simplex often stalls on a max-type objective
+        again = minimize(obj, best.x, method="Nelder-Mead",
+                         options={"xatol": 1e-8, "fatol": 1e-11, "maxiter": maxiter})
     r = again if again.fun <= best.fun else best
     return np.asarray(r.x, float), float(r.fun)
 

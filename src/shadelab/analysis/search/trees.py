@@ -146,14 +146,14 @@ def fit_tree(tree: tuple, ns, rng, restarts: int, maxiter: int) -> tuple[np.ndar
     T = X**Nn
 
     def obj(p):
-        with np.errstate(all="ignore"):
-            worst = float(np.max(np.abs(np.asarray(core(X, Nn, *p), float) - T)))
+        worst = float(np.abs(np.asarray(core(X, Nn, *p), float) - T).max())
         return worst if np.isfinite(worst) else 1e9
 
     best_p, best = None, np.inf
     for _ in range(restarts):
         p0 = np.concatenate([[rng.uniform(0.1, 1.5)], rng.uniform(-2.0, 2.0, k - 1)])
-        r = minimize(obj, p0, method="Nelder-Mead", options={"maxiter": maxiter, "xatol": 1e-6, "fatol": 1e-9})
+        with np.errstate(all="ignore"):
+            r = minimize(obj, p0, method="Nelder-Mead", options={"maxiter": maxiter, "xatol": 1e-6, "fatol": 1e-9})
         if r.fun < best:
             best, best_p = float(r.fun), np.asarray(r.x, float)
     return best_p, best
