@@ -197,7 +197,7 @@ folder = Path(sys.argv[1])
 assert side._fork_safe()
 child = side.start(None, None, folder / "forked", True)
 assert isinstance(child._proc, side._Forked)
-got = {"realism": child.value("realism"), **{key: child.take(key) for key in side.SIDE_STAGES}}
+got = {**{key: child.value(key) for key in side.SIDE_VALUES}, **{key: child.take(key) for key in side.SIDE_STAGES}}
 child.close()
 (folder / "forked.pickle").write_bytes(pickle.dumps(got))
 """
@@ -248,10 +248,15 @@ def test_stages_of_the_second_process_equal_the_in_process_ones(tmp_path):
                [(label, sc) for label, sc, _ in ours["results"]]
         for label, img in ours["renders"].items():
             np.testing.assert_array_equal(theirs["renders"][label], img)
+        # the equivalences' fits: the same numbers
+        got = value("equivalence_rows")
+        assert got is not None, name
+        assert got[0] == stages._equivalence_rows(here)
     assert spawned.take("gallery") is None and spawned.value("gallery") is None  # not a side stage or value
     spawned.close()
     broken = side.start(None, tmp_path / "no-such-scene.toml", tmp_path / "child", quick=True, fork=False)
     assert broken.take("lobes") is None and broken.value("realism") is None
+    assert broken.value("equivalence_rows") is None
     assert side.Side(None).take("lobes") is None
     # a scene object alone cannot be given to a fresh interpreter: no child, the report runs the stages
     assert not side.start(default_scene(), None, tmp_path / "child", quick=True, fork=False).running

@@ -83,9 +83,9 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
             if key != "findings_work":
                 sections[key] = section
 
-        # the side stages are taken from the second process before the first stage after the last of
-        # them (the findings, which quote them), or at the end
-        last_side = max((i for i, (key, _, _) in enumerate(order) if key in side.SIDE_STAGES), default=-1)
+        # the side stages are taken from the second process before the findings, which quote them (the
+        # child runs them after its values: taken earlier, the stages between would wait for them), or at
+        # the end
 
         def take_side():
             for key, title, stage in stages:
@@ -108,7 +108,7 @@ def build_report(scene=None, out_dir="out/report", *, quick: bool = False,
                     progress(title, (i + 1) / (len(order) + 1))
                 if key in side.SIDE_STAGES and beside.running:
                     continue  # drawn by the second process meanwhile
-                if i > last_side:
+                if key in ("findings", "methods"):
                     take_side()
                 run(key, title, stage)
             take_side()

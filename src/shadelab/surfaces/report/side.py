@@ -1,7 +1,7 @@
 """Report work run beside the main process, on a second core.
 
-:data:`SIDE_VALUES` (the realism comparison, which the findings quote) and :data:`SIDE_STAGES` (the
-lobes and the equivalences) depend on nothing the other stages compute: the report starts a child
+:data:`SIDE_VALUES` (the realism comparison, which the findings quote, and the equivalences' fits) and
+:data:`SIDE_STAGES` (the lobes) depend on nothing the other stages compute: the report starts a child
 process for them at a lower priority when it begins (:func:`start`), and takes each result when it
 needs it (:meth:`Side.value`, :meth:`Side.take`), so they are computed on the core the main process
 leaves idle. The child is a fork of the report's process where that is safe (it then has the scene and
@@ -24,10 +24,13 @@ import time
 from pathlib import Path
 
 #: the values of the report's cache the child computes first, in this order: key -> (the function of
-#: :mod:`shadelab.surfaces.report.stages` that computes it, its name in the report's list of stage times)
-SIDE_VALUES = {"realism": ("_realism", "Realism in images: renders and scores")}
+#: :mod:`shadelab.surfaces.report.stages` that computes it, its name in the report's list of stage times).
+#: The equivalences' fits are a value, their figure and table drawn by the report's process: the child had
+#: the longer share of the quick report's work (3.8 s against 3.3 s, 2026-12-22)
+SIDE_VALUES = {"realism": ("_realism", "Realism in images: renders and scores"),
+               "equivalence_rows": ("_equivalence_rows", "Equivalences: the fits")}
 #: the stages the child runs after them (keys of :data:`shadelab.surfaces.report.stages.STAGES`)
-SIDE_STAGES = ("lobes", "equivalences")
+SIDE_STAGES = ("lobes",)
 
 
 class Side:

@@ -571,8 +571,24 @@ def _brdf_finding(name: str, rows: list) -> str:
             + (f". Engines: {engines}" if engines else ""))
 
 
+def _equivalence_rows(ctx) -> list[dict]:
+    """The fitted equivalences the equivalences stage shows (:func:`~shadelab.analysis.equivalences.
+    equivalence_table`), computed once: by the report's second process meanwhile (their fits are most of
+    the stage; the figure and the table are drawn here), or here."""
+    if "equivalence_rows" not in ctx.cache:
+        beside = ctx.from_side("equivalence_rows")
+        if beside is None:
+            from shadelab.analysis.equivalences import equivalence_table
+
+            size, other = (8, 6) if ctx.quick else (12, 8)
+            beside = equivalence_table(np.geomspace(1, 1000, 5 if ctx.quick else 10), starts=3, n_radial=size,
+                                       n_azimuth=size, grids=[(other, other)])
+        ctx.cache["equivalence_rows"] = beside
+    return ctx.cache["equivalence_rows"]
+
+
 def equivalences(ctx, s):
-    from shadelab.analysis.equivalences import SPREAD_TOL, equivalence_table, plot_equivalences
+    from shadelab.analysis.equivalences import SPREAD_TOL, plot_equivalences
 
     s.intro = ("Equivalent exponents and roughness derived from fits, not assumed: the Blinn–Phong exponent n′ "
                "that best matches a normalised Phong lobe of exponent n, and the Beckmann α that best matches a "
@@ -581,9 +597,8 @@ def equivalences(ctx, s):
                "is the best start on the first grid, the range beside it the smallest and largest fitted value "
                f"over the starts that reached their grid's optimum (loss within {100 * SPREAD_TOL:g} %), "
                "drawn as error bars.")
-    ns = np.geomspace(1, 1000, 5 if ctx.quick else 10)
     size, other = (8, 6) if ctx.quick else (12, 8)
-    rows = equivalence_table(ns, starts=3, n_radial=size, n_azimuth=size, grids=[(other, other)])
+    rows = _equivalence_rows(ctx)
     ctx.cache["equivalences"] = rows
 
     def spread(r, key):
