@@ -9,7 +9,9 @@
    (threads, one ``httpx.Client`` each) sending 2,000 requests in the mix a light drag produces on the
    page (per step: 4 frames, 4 BRDF views, 1 difference view; the light moves every step). Every
    answer must be 200 (zero errors); latency percentiles p50/p95/p99 overall and per route.
-3. **Model change**: on the same server, before the load test, each registered model the page does not
+3. **Over HTTP**: on that server, one client, the four spheres of the page per ``POST /api/frame``, the
+   time of each answer end to end (the target: at most 50 ms).
+4. **Model change**: on the same server, before the load test, each registered model the page does not
    open with (its kernel not compiled: the cold case) — one 256² frame and one BRDF view, sent together
    as the page does; the time until both answered. The target is at most 1 s.
 
@@ -209,6 +211,25 @@ def load_test(url: str, n: int, clients: int, names: list) -> dict:
     return out
 
 
+def http_frames(url: str, names: list, reps: int = 40) -> dict:
+    """``POST /api/frame`` with the page's spheres (256², the light moving), one client, over HTTP: each
+    answer's time end to end, after three of warm-up; every frame must be 200 and shaded by a kernel."""
+    def body(i):
+        return {"models": [{"name": n} for n in names], "size": 256, "lights": light(i)}
+
+    ms = []
+    with httpx.Client(base_url=url, timeout=60) as c:
+        for i in range(3):
+            c.post("/api/frame", json=body(i))
+        for i in range(reps):
+            t0 = time.perf_counter()
+            r = c.post("/api/frame", json=body(i + 3))
+            ms.append((time.perf_counter() - t0) * 1e3)
+            if r.status_code != 200 or any(f["backend"] != "kernel" for f in r.json()["frames"]):
+                raise SystemExit(f"POST /api/frame: {r.status_code}, or a sphere not shaded by its kernel")
+    return {"n": reps, "p50": pct(ms, 50), "p95": pct(ms, 95), "max": max(ms)}
+
+
 def model_changes(url: str, names: list) -> dict:
     """Time to the answers of a model change (frame + BRDF view in parallel) for each model in ``names``."""
     out = {}
@@ -240,7 +261,7 @@ def machine() -> str:
             f"Numba {numba.__version__}{load}")
 
 
-def report(frames: dict, load: dict, changes: dict, where: str) -> str:
+def report(frames: dict, load: dict, changes: dict, where: str, http: dict | None = None) -> str:
     names = ", ".join(f"`{n}`" for n in frames["models"])
     k, npy = frames["pixel/kernel"], frames["pixel/numpy"]
     vk, vn = frames["vertex/kernel"], frames["vertex/numpy"]
@@ -280,6 +301,11 @@ def report(frames: dict, load: dict, changes: dict, where: str) -> str:
                      f"| {s['max']:.1f} ms |")
     lines += ["", "Latencies include queueing: 8 clients share 2 cores, so a request waits for the ones "
               "ahead of it. The page itself keeps at most one request in flight per view.", ""]
+    if http:
+        lines += [f"**Over HTTP** — one client, `POST /api/frame` with the four spheres (256², the light moving, "
+                  f"their PNGs in the answer), {http['n']} requests after 3 of warm-up, the server in its own "
+                  f"process: median {http['p50']:.1f} ms, p95 {http['p95']:.1f} ms, max {http['max']:.1f} ms. "
+                  f"Target ≤ 50 ms end to end — **{'met' if http['p50'] <= 50 else 'not met'}**.", ""]
     if changes:
         ms = sorted(v[0] for v in changes.values())
         backends = sorted({v[1] for v in changes.values()})
@@ -311,6 +337,9 @@ def main(argv=None) -> None:
         from shadelab.surfaces.explorer import server
 
         rest = [n for n in REGISTRY if n not in server.default_models()]
+        # one client first, on the quiet server: the model changes leave kernels compiling behind them
+        http = http_frames(url, server.default_models())
+        print(http)
         changes = model_changes(url, rest)
         print(changes)
         load = load_test(url, args.requests, args.clients, server.default_models())
@@ -318,7 +347,7 @@ def main(argv=None) -> None:
         proc.terminate()
         proc.wait(10)
     print(load)
-    text = report(frames, load, changes, where)
+    text = report(frames, load, changes, where, http)
     print(text)
     if not args.no_write:
         from benchmarks import sections
