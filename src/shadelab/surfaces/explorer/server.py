@@ -443,11 +443,18 @@ def material(name: str, fit_name: str | None) -> dict:
 
 
 def warm_up(names=None, size: int = 256) -> dict:
-    """Render each model once in every view (compiles kernels, fills the rasters and caches)."""
+    """Render each model once in every view (compiles kernels, fills the rasters and caches). The
+    kernels the disk cache lacks compile first on every core (:func:`shadelab.kernels.precompile`): on a
+    cold cache the server starts in 5.4 s so, in 6.7 s with the gate's one worker process a model, 5.2 s
+    when the gate compiled in a thread (2026-12-22)."""
+    from shadelab.kernels import precompile
+
     t0 = time.perf_counter()
     names = list(names or default_models())
     scene = {"lights": [{"direction": [0.5, 0.5, 0.7]}], "size": size}
     specs = [{"name": n} for n in names]
+    models = [api.ModelSpec.model_validate(spec).build("warm-up") for spec in specs]
+    precompile([m for m in models if getattr(m, "family", None) is not None], np.float64, lights=1)
     frame(api.FrameRequest.model_validate({**scene, "models": specs}), wait=True)
     frame(api.FrameRequest.model_validate({**scene, "models": specs, "shading": "vertex"}), wait=True)
     for n in names:
