@@ -139,10 +139,11 @@ class KernelGate:
     answered at once with the NumPy reference (:func:`shadelab.shade` ``backend="numpy"``: the same
     values to 1e-12), while the kernel compiles in a worker process (one compilation at a time, started
     and awaited by a background thread; Numba holds the GIL while it compiles, and the requests answered
-    meanwhile waited for it when it compiled in this process: a cold model change's answers, median 335 →
-    79 ms, max 1695 → 160 ms in alternation, 2026-12-22), which this process then loads from the disk cache; later
-    requests use it. At most ``limit`` kernels are compiled per process; past that, new variants stay on
-    the NumPy path. So no request waits for a compilation, and CPU and memory stay bounded."""
+    meanwhile waited for it when it compiled in this process: a cold model change's answers, median
+    335 → 79 ms, max 1695 → 160 ms in alternation, 2026-12-22), which this process then loads from the
+    disk cache; later requests use it. At most ``limit`` kernels are compiled per process; past that, new
+    variants stay on the NumPy path. So no request waits for a compilation, and CPU and memory stay
+    bounded."""
 
     def __init__(self, limit: int = api.MAX_KERNELS):
         self.limit = limit

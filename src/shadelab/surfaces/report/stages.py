@@ -571,6 +571,11 @@ def _brdf_finding(name: str, rows: list) -> str:
             + (f". Engines: {engines}" if engines else ""))
 
 
+#: the lobe grids of the equivalences' fits (radial = azimuthal samples), the reported one and the second
+#: one of the spread, by ``ctx.quick``
+EQUIVALENCE_GRIDS = {True: (8, 6), False: (12, 8)}
+
+
 def _equivalence_rows(ctx) -> list[dict]:
     """The fitted equivalences the equivalences stage shows (:func:`~shadelab.analysis.equivalences.
     equivalence_table`), computed once: by the report's second process meanwhile (their fits are most of
@@ -580,7 +585,7 @@ def _equivalence_rows(ctx) -> list[dict]:
         if beside is None:
             from shadelab.analysis.equivalences import equivalence_table
 
-            size, other = (8, 6) if ctx.quick else (12, 8)
+            size, other = EQUIVALENCE_GRIDS[ctx.quick]
             beside = equivalence_table(np.geomspace(1, 1000, 5 if ctx.quick else 10), starts=3, n_radial=size,
                                        n_azimuth=size, grids=[(other, other)])
         ctx.cache["equivalence_rows"] = beside
@@ -597,7 +602,7 @@ def equivalences(ctx, s):
                "is the best start on the first grid, the range beside it the smallest and largest fitted value "
                f"over the starts that reached their grid's optimum (loss within {100 * SPREAD_TOL:g} %), "
                "drawn as error bars.")
-    size, other = (8, 6) if ctx.quick else (12, 8)
+    size, other = EQUIVALENCE_GRIDS[ctx.quick]
     rows = _equivalence_rows(ctx)
     ctx.cache["equivalences"] = rows
 
