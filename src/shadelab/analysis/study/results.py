@@ -96,8 +96,9 @@ def consolidate(folder: Path, order: list[str], meta: dict) -> Path:
     return path
 
 
-#: the last file :func:`load_results` read: (path, size, modification time) -> (rows, metadata)
-_last_read: dict = {}
+#: the last file :func:`load_results` read: ((path, size, modification time), rows, metadata), replaced
+#: whole (a thread that reads it meanwhile sees the old entry or the new one)
+_last_read: tuple = (None, [], {})
 
 
 def load_results(path) -> tuple[list[dict], dict]:
@@ -115,8 +116,10 @@ def load_results(path) -> tuple[list[dict], dict]:
         st = path.stat()
     except OSError:
         raise ShadelabError(f"study results: no such file {path}") from None
+    global _last_read
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
-    if key not in _last_read:
+    last = _last_read
+    if last[0] != key:
         import pyarrow.parquet as pq
 
         try:
@@ -124,10 +127,8 @@ def load_results(path) -> tuple[list[dict], dict]:
         except Exception as exc:  # noqa: BLE001 — any unreadable file is the user's wrong path
             raise ShadelabError(f"study results: {path} is not a Parquet results file ({exc})") from None
         meta = json.loads((table.schema.metadata or {}).get(b"shadelab_study", b"{}"))
-        _last_read.clear()
-        _last_read[key] = (table.to_pylist(), meta)
-    rows, meta = _last_read[key]
-    return [dict(r) for r in rows], copy.deepcopy(meta)
+        last = _last_read = (key, table.to_pylist(), meta)
+    return [dict(r) for r in last[1]], copy.deepcopy(last[2])
 
 
 def shipped_results() -> Path:
